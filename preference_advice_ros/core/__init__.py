@@ -1,0 +1,1 @@
+"""Learning mathematics, learners and advice mechanisms: pure Python + numpy, no ROS."""

@@ -1,0 +1,1 @@
+"""The paper's five experiments: runner, metrics, figures and report."""

@@ -1,0 +1,1 @@
+"""Thin rclpy adapters: convert messages, call the core, convert back."""

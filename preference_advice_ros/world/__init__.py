@@ -1,0 +1,1 @@
+"""The foraging arena; pybullet lives behind the seam in `physics.py`."""
