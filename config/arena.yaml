@@ -1,0 +1,33 @@
+# The foraging arena (issue 4). Every value says where it comes from:
+#   paper s4 = the paper's section 4 (case study) and Table 1;
+#   notes    = /work/shared/notes/where-the-paper-is-silent.md;
+#   (ref)    = the paper authors' MATLAB simulator (RCISL), as quoted in the notes.
+# Lengths in metres, angles in radians. Keys must match
+# preference_advice_ros.world.config.ArenaConfig exactly (a test compares them).
+arena:
+  size: 10.0                      # side of the square arena, walls on all four sides (paper s4)
+  obstacle_count: 4               # rigid obstacles (paper s4)
+  obstacle_diameter: 1.0          # (paper s4)
+  zone_diameter: 2.0              # the single target zone (paper s4)
+  item_diameter: 0.5              # items, as many as robots (paper s4)
+  terrain_diameter: 4.0           # rough terrain, a circle at the arena's centre (paper s4)
+  robot_diameter: 0.125           # robot body, a disc (notes, ref)
+  grid: 0.1                       # random placement snaps to this grid (notes, ref)
+  padding: 0.5                    # clearance between placed objects and from the walls (notes, ref)
+  slow_step: 0.2                  # move_forward of S-* robots (paper s4)
+  fast_step: 0.4                  # move_forward of F-* robots (paper s4)
+  turn_angle: 0.6283185307179586  # rotate_left / rotate_right, pi/5 for every type (paper s4)
+  interact_range: 0.5             # interact reaches the own item's centre within this (paper s4)
+  max_iterations: 4000            # a run is truncated after this many iterations (paper s4, s5)
+  sensor_range: 2.0               # distances are capped here (paper s4)
+  distance_bins: 5                # equal distance intervals over [0, sensor_range] (paper s4)
+  angle_sectors: 5                # equal angle sectors over [0, 2 pi), 0 centred ahead (paper s4, notes)
+  ray_count: 3                    # detection rays (paper s4)
+  ray_spacing: 0.3141592653589793 # pi/10 between neighbouring rays: -pi/10, 0, +pi/10 (paper s4)
+  delta_d_fraction: 0.3           # delta_d = 30 % of the robot's step (paper s4)
+  reward_returned: 50.0           # item returned to the target zone (paper Table 1)
+  reward_closer: 5.0              # moved >= delta_d towards the item / item towards the zone (Table 1)
+  reward_farther: 0.1             # moved >= delta_d away from the item / item away from the zone (Table 1)
+  reward_otherwise: 1.0           # none of the above (paper s4, Table 1)
+  zone_robots_block: false        # robots inside the target zone block others; false (notes, ref)
+  max_placement_attempts: 10000   # draws per object before placement gives up (project choice)

@@ -1,0 +1,152 @@
+"""The arena's parameters: a frozen dataclass whose defaults equal `config/arena.yaml`.
+
+Every default either comes from the paper (section 4, Table 1) or from the project's notes on
+where the paper is silent; the YAML file says which for each value, and a test checks that the
+dataclass and the YAML agree.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from typing import Any
+
+CONFIG_FILE = 'arena.yaml'
+CONFIG_SECTION = 'arena'
+
+
+@dataclass(frozen=True, slots=True)
+class ArenaConfig:
+    """Geometry, motion, sensing and reward parameters of the foraging arena."""
+
+    size: float = 10.0
+    """Side of the square arena in metres; walls on all four sides (paper s4)."""
+    obstacle_count: int = 4
+    """Number of rigid round obstacles (paper s4)."""
+    obstacle_diameter: float = 1.0
+    """Diameter of each obstacle in metres (paper s4)."""
+    zone_diameter: float = 2.0
+    """Diameter of the single target zone in metres (paper s4)."""
+    item_diameter: float = 0.5
+    """Diameter of each item in metres; there are as many items as robots (paper s4)."""
+    terrain_diameter: float = 4.0
+    """Diameter of the rough terrain circle at the arena's centre (paper s4)."""
+    robot_diameter: float = 0.125
+    """Diameter of a robot's disc body (notes, ref)."""
+    grid: float = 0.1
+    """Random placement puts centres on this grid (notes, ref)."""
+    padding: float = 0.5
+    """Clearance between any two placed objects and from the walls (notes, ref)."""
+    slow_step: float = 0.2
+    """Distance of move_forward for slow (S-*) robots (paper s4)."""
+    fast_step: float = 0.4
+    """Distance of move_forward for fast (F-*) robots (paper s4)."""
+    turn_angle: float = math.pi / 5
+    """Rotation of rotate_left / rotate_right in radians, the same for every type (paper s4)."""
+    interact_range: float = 0.5
+    """interact attaches the own item if its centre is within this of the robot's (paper s4)."""
+    max_iterations: int = 4000
+    """Iterations after which a run is truncated (paper s4, s5)."""
+    sensor_range: float = 2.0
+    """Cap of every sensed distance and length of the rays (paper s4)."""
+    distance_bins: int = 5
+    """Equal distance intervals over [0, sensor_range] (paper s4)."""
+    angle_sectors: int = 5
+    """Equal angle sectors over [0, 2 pi), sector 0 centred straight ahead (paper s4, notes)."""
+    ray_count: int = 3
+    """Number of detection rays, symmetric about the heading (paper s4)."""
+    ray_spacing: float = math.pi / 10
+    """Angle between neighbouring rays: -pi/10, 0, +pi/10 for three (paper s4)."""
+    delta_d_fraction: float = 0.3
+    """delta_d, the least distance change that earns a movement reward, over the step (s4)."""
+    reward_returned: float = 50.0
+    """Reward when the robot's item is returned to the target zone (paper Table 1)."""
+    reward_closer: float = 5.0
+    """Robot moved >= delta_d towards its item, or the item towards the zone (Table 1)."""
+    reward_farther: float = 0.1
+    """Robot moved >= delta_d away from its item, or the item away from the zone (Table 1)."""
+    reward_otherwise: float = 1.0
+    """Reward when none of the above occurs (paper s4, Table 1)."""
+    zone_robots_block: bool = False
+    """Whether robots inside the target zone block others' moves; they do not (notes, ref)."""
+    max_placement_attempts: int = 10000
+    """Random draws per object before placement gives up with an error (project choice)."""
+
+    def __post_init__(self) -> None:
+        positive = ('size', 'obstacle_diameter', 'zone_diameter', 'item_diameter',
+                    'terrain_diameter', 'robot_diameter', 'grid', 'slow_step', 'fast_step',
+                    'turn_angle', 'interact_range', 'sensor_range', 'delta_d_fraction')
+        for name in positive:
+            value = getattr(self, name)
+            if not isinstance(value, int | float) or isinstance(value, bool) or not (
+                    math.isfinite(value) and value > 0):
+                raise ValueError(f'ArenaConfig.{name} must be a positive finite number, '
+                                 f'got {value!r}')
+        for name in ('padding', 'ray_spacing'):
+            value = getattr(self, name)
+            if not isinstance(value, int | float) or isinstance(value, bool) or not (
+                    math.isfinite(value) and value >= 0):
+                raise ValueError(f'ArenaConfig.{name} must be a finite number >= 0, '
+                                 f'got {value!r}')
+        for name, low in (('obstacle_count', 0), ('max_iterations', 1), ('distance_bins', 1),
+                          ('angle_sectors', 1), ('ray_count', 1),
+                          ('max_placement_attempts', 1)):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < low:
+                raise ValueError(f'ArenaConfig.{name} must be an integer >= {low}, '
+                                 f'got {value!r}')
+        for name in ('reward_returned', 'reward_closer', 'reward_farther', 'reward_otherwise'):
+            value = getattr(self, name)
+            if not isinstance(value, int | float) or isinstance(value, bool) or not math.isfinite(
+                    value):
+                raise ValueError(f'ArenaConfig.{name} must be a finite number, got {value!r}')
+        if not isinstance(self.zone_robots_block, bool):
+            raise ValueError('ArenaConfig.zone_robots_block must be true or false, '
+                             f'got {self.zone_robots_block!r}')
+        if self.terrain_diameter >= self.size:
+            raise ValueError(f'ArenaConfig.terrain_diameter ({self.terrain_diameter}) must be '
+                             f'smaller than the arena size ({self.size})')
+        if self.item_diameter >= self.zone_diameter:
+            raise ValueError(f'ArenaConfig.item_diameter ({self.item_diameter}) must be smaller '
+                             f'than zone_diameter ({self.zone_diameter}) or no item can be '
+                             'returned')
+
+    @classmethod
+    def from_mapping(cls, mapping: Mapping[str, Any]) -> ArenaConfig:
+        """Build a config from a mapping such as the YAML section, rejecting unknown keys.
+
+        Integers are accepted for float fields (YAML writes `10` for 10.0).
+
+        Raises:
+            ValueError: On an unknown key or an out-of-range value, naming it.
+        """
+        known = {f.name: f for f in fields(cls)}
+        unknown = sorted(set(mapping) - set(known))
+        if unknown:
+            raise ValueError(f'unknown arena config keys {unknown}; known: {sorted(known)}')
+        values: dict[str, Any] = {}
+        for key, value in mapping.items():
+            default = known[key].default
+            if isinstance(default, float) and isinstance(value, int) and not isinstance(
+                    value, bool):
+                value = float(value)
+            values[key] = value
+        return cls(**values)
+
+    @classmethod
+    def from_yaml(cls) -> ArenaConfig:
+        """Read `config/arena.yaml` (section `arena`)."""
+        from preference_advice_ros.config import load_section
+
+        return cls.from_mapping(load_section(CONFIG_FILE, CONFIG_SECTION))
+
+    @property
+    def delta_d_slow(self) -> float:
+        """delta_d of slow robots."""
+        return self.delta_d_fraction * self.slow_step
+
+    @property
+    def delta_d_fast(self) -> float:
+        """delta_d of fast robots."""
+        return self.delta_d_fraction * self.fast_step

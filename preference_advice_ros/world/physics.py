@@ -1,0 +1,151 @@
+"""The seam to pybullet: the only module of the project that imports it.
+
+`PhysicsWorld` holds the arena's bodies in a private pybullet client in DIRECT mode and answers
+two questions: which bodies' bounding boxes overlap a box (the broad phase of the move test)
+and where rays first enter a body (one `rayTestBatch` for all robots of an iteration). Bodies
+are created once, in a fixed order, when the world is built; a new run only moves them with
+`resetBasePositionAndOrientation`, so body ids and results never depend on run history.
+
+Everything is static (mass 0) and the simulation is never stepped: the arena's rules are
+kinematic, pybullet is the collision and sensing backend.
+
+Geometry in pybullet: walls are boxes outside [0, size]^2; obstacles, terrain, items and
+robots are upright cylinders of height `BODY_HEIGHT` standing on z = 0; rays run at
+`RAY_HEIGHT`. Bodies not in use in a run are parked below the floor, out of every query.
+A ray that starts inside a body does not report it (Bullet's convex ray test): that is how a
+robot's own body, the item it carries and the terrain under a rugged robot stay unseen.
+"""
+
+from __future__ import annotations
+
+import pybullet as p
+
+WALL, OBSTACLE, TERRAIN, ITEM, ROBOT = range(5)
+"""Kinds of bodies, as reported by `PhysicsWorld.kind`."""
+KIND_NAMES = ('wall', 'obstacle', 'terrain', 'item', 'robot')
+
+BODY_HEIGHT = 0.2
+RAY_HEIGHT = 0.1
+PARK_Z = -10.0
+MAX_ITEMS = 30
+"""Each item gets its own collision group bit so one robot's rays can ignore its own item."""
+
+_ALL = 0x7FFFFFFF
+_IDENTITY = (0.0, 0.0, 0.0, 1.0)
+
+
+class PhysicsWorld:
+    """The arena's bodies in a private pybullet DIRECT client.
+
+    Args:
+        size: Side of the square arena (m).
+        obstacle_count: Obstacle bodies to create.
+        obstacle_radius: Their radius (m).
+        terrain_centre: Centre of the rough terrain (x, y).
+        terrain_radius: Its radius (m).
+        n_items: Item bodies to create (as many as robots).
+        item_radius: Their radius (m).
+        n_robots: Robot bodies to create.
+        robot_radius: Their radius (m).
+
+    Raises:
+        ValueError: If there are more than `MAX_ITEMS` items.
+    """
+
+    def __init__(self, size: float, obstacle_count: int, obstacle_radius: float,
+                 terrain_centre: tuple[float, float], terrain_radius: float, n_items: int,
+                 item_radius: float, n_robots: int, robot_radius: float) -> None:
+        if n_items > MAX_ITEMS:
+            raise ValueError(f'at most {MAX_ITEMS} items (robots) are supported, got {n_items}')
+        self._client = p.connect(p.DIRECT)
+        cid = self._client
+        self.kind: list[int] = []
+        """Kind of each body, indexed by pybullet body id."""
+        self.index: list[int] = []
+        """Index of each body within its kind (obstacle k, item k, robot k), by body id."""
+        half = 0.5 * size
+        thickness = 1.0
+        # Walls: boxes just outside the arena, long enough to close the corners.
+        for cx, cy, hx, hy in ((-0.5 * thickness, half, 0.5 * thickness, half + thickness),
+                               (size + 0.5 * thickness, half, 0.5 * thickness, half + thickness),
+                               (half, -0.5 * thickness, half + thickness, 0.5 * thickness),
+                               (half, size + 0.5 * thickness, half + thickness,
+                                0.5 * thickness)):
+            shape = p.createCollisionShape(p.GEOM_BOX,
+                                           halfExtents=[hx, hy, 0.5 * BODY_HEIGHT],
+                                           physicsClientId=cid)
+            self._add(p.createMultiBody(0.0, shape, -1, [cx, cy, 0.5 * BODY_HEIGHT],
+                                        physicsClientId=cid), WALL, len(self.kind))
+        self.obstacles = [self._cylinder(obstacle_radius, OBSTACLE, k)
+                          for k in range(obstacle_count)]
+        self.terrain = self._cylinder(terrain_radius, TERRAIN, 0)
+        self.items = [self._cylinder(item_radius, ITEM, k) for k in range(n_items)]
+        self.robots = [self._cylinder(robot_radius, ROBOT, k) for k in range(n_robots)]
+        for k, body in enumerate(self.items):
+            p.setCollisionFilterGroupMask(body, -1, 1 << (k + 1), _ALL, physicsClientId=cid)
+        self._item_masks = [_ALL & ~(1 << (k + 1)) for k in range(n_items)]
+        self.move(self.terrain, terrain_centre[0], terrain_centre[1])
+
+    def _add(self, body: int, kind: int, index: int) -> None:
+        # Body ids are 0, 1, ... in creation order within this client.
+        if body != len(self.kind):
+            raise RuntimeError(f'pybullet gave body id {body}, expected {len(self.kind)}')
+        self.kind.append(kind)
+        self.index.append(index)
+
+    def _cylinder(self, radius: float, kind: int, index: int) -> int:
+        shape = p.createCollisionShape(p.GEOM_CYLINDER, radius=radius, height=BODY_HEIGHT,
+                                       physicsClientId=self._client)
+        body = p.createMultiBody(0.0, shape, -1, [0.0, 0.0, PARK_Z],
+                                 physicsClientId=self._client)
+        self._add(body, kind, index)
+        return body
+
+    def move(self, body: int, x: float, y: float) -> None:
+        """Put an upright body's base at (x, y) on the floor."""
+        p.resetBasePositionAndOrientation(body, (x, y, 0.5 * BODY_HEIGHT), _IDENTITY,
+                                          physicsClientId=self._client)
+
+    def park(self, body: int) -> None:
+        """Take a body out of every query (below the floor) for this run."""
+        p.resetBasePositionAndOrientation(body, (0.0, 0.0, PARK_Z), _IDENTITY,
+                                          physicsClientId=self._client)
+
+    def overlapping(self, x_min: float, y_min: float, x_max: float,
+                    y_max: float) -> tuple[int, ...]:
+        """Body ids whose bounding boxes (with Bullet's margin) overlap an axis-aligned box.
+
+        This is a conservative broad phase; callers make the exact test.
+        """
+        found = p.getOverlappingObjects((x_min, y_min, 0.0), (x_max, y_max, BODY_HEIGHT),
+                                        physicsClientId=self._client)
+        if not found:
+            return ()
+        return tuple(body for body, _ in found)
+
+    def cast(self, starts: list[tuple[float, float, float]],
+             ends: list[tuple[float, float, float]]) -> list[tuple[int, float]]:
+        """First hit of each ray: (body id or -1, hit fraction in [0, 1])."""
+        results = p.rayTestBatch(starts, ends, physicsClientId=self._client)
+        return [(hit[0], hit[2]) for hit in results]
+
+    def cast_ignoring_item(self, item: int, starts: list[tuple[float, float, float]],
+                           ends: list[tuple[float, float, float]]) -> list[tuple[int, float]]:
+        """Like `cast`, but item number `item` (not body id) is invisible to these rays."""
+        results = p.rayTestBatch(starts, ends, collisionFilterMask=self._item_masks[item],
+                                 physicsClientId=self._client)
+        return [(hit[0], hit[2]) for hit in results]
+
+    def close(self) -> None:
+        """Disconnect the pybullet client (idempotent)."""
+        if self._client is not None and self._client >= 0:
+            try:
+                p.disconnect(physicsClientId=self._client)
+            finally:
+                self._client = -1
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001 - interpreter shutdown may have removed pybullet
+            pass
