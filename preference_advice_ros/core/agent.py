@@ -1,0 +1,386 @@
+"""One robot: its learner, advice mechanism and generator (`RobotAgent`).
+
+The glue used by both the embedded experiment runner and the ROS robot node.
+
+It follows the lockstep contract of docs/design.md: `learn(state, reward, terminal)` updates
+Q from the pending transition and then counts the visit of `state`; `act(state, advisers)`
+only reads the advisers and draws only from the agent's own generator. An agent is itself an
+`ExchangeAdviser`, so teammates can ask it for advice directly.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from preference_advice_ros.core.advice import (
+    AdviceExchange,
+    Decision,
+    ExchangeTracker,
+    Mechanism,
+    NoAdvice,
+    PreferenceAdvice,
+    make_mechanism,
+)
+from preference_advice_ros.core.checkpoint import (
+    CheckpointError,
+    read_checkpoint,
+    write_checkpoint,
+)
+from preference_advice_ros.core.interfaces import Advice, Adviser, ExchangeStats
+from preference_advice_ros.core.learner import TabularLearner
+from preference_advice_ros.core.params import (
+    AdviceExchangeParams,
+    LearnerParams,
+    PreferenceAdviceParams,
+)
+from preference_advice_ros.core.preference import fast_boltzmann
+from preference_advice_ros.core.seeding import RandomStream
+
+KIND = 'robot_agent'
+
+
+@dataclass(frozen=True)
+class RunStats:
+    """What one robot did in one run.
+
+    Attributes:
+        run: Index of the run (how many runs this agent had finished before it).
+        steps: Actions the robot took.
+        requested_steps: Steps at which at least one adviser was polled.
+        accepted_steps: Steps at which at least one advice was accepted.
+        requested_fraction: requested_steps / steps (0 when no steps).
+        accepted_fraction: accepted_steps / steps (0 when no steps).
+        polls: Advisers polled in total.
+        accepts: Advice accepted in total.
+        relevance: Relevance omega (eq 22) of every adviser known so far, at the run's end.
+        total_reward: Sum of the rewards learned from in the run.
+    """
+
+    run: int
+    steps: int
+    requested_steps: int
+    accepted_steps: int
+    requested_fraction: float
+    accepted_fraction: float
+    polls: int
+    accepts: int
+    relevance: dict[str, float] = field(default_factory=dict)
+    total_reward: float = 0.0
+
+
+class RobotAgent:
+    """A robot: its tabular learner, its advice mechanism and its own generator.
+
+    Args:
+        name: Unique name on the team (advisers are told apart by name), e.g. 'robot_0'.
+        robot_type: The robot's type, e.g. 'S-NR' (recorded in checkpoints).
+        n_states: Number of discrete states.
+        n_actions: Number of actions.
+        mechanism: 'preference_advice', 'advice_exchange', 'none', or a mechanism object.
+        params: Learner hyperparameters; defaults to `LearnerParams()`.
+        seed: Seed of the agent's generator (derive it with `seeding.derive`).
+        mechanism_params: Hyperparameters of the mechanism when it is given by name.
+        exchange_params: Hyperparameters of the Advice Exchange statistics this agent keeps
+            as an adviser (cq and bq decays); defaults to the mechanism's or the YAML's.
+    """
+
+    def __init__(self, name: str, robot_type: str, n_states: int, n_actions: int,
+                 mechanism: str | Mechanism = 'preference_advice',
+                 params: LearnerParams | None = None, seed: int = 0, *,
+                 mechanism_params: PreferenceAdviceParams | AdviceExchangeParams | None = None,
+                 exchange_params: AdviceExchangeParams | None = None) -> None:
+        if not isinstance(name, str) or not name:
+            raise ValueError(f'name: expected a non-empty string, got {name!r}')
+        self.name = name
+        self.robot_type = str(robot_type)
+        self.learner = TabularLearner(n_states, n_actions, params)
+        if isinstance(mechanism, str):
+            mechanism = make_mechanism(mechanism, n_actions, mechanism_params)
+        elif mechanism_params is not None:
+            raise ValueError('mechanism_params: only when the mechanism is given by name')
+        if mechanism.n_actions != n_actions:
+            raise ValueError(f'mechanism: built for {mechanism.n_actions} actions, '
+                             f'the agent has {n_actions}')
+        self.mechanism: Mechanism = mechanism
+        if exchange_params is None and isinstance(mechanism, AdviceExchange):
+            exchange_params = mechanism.params
+        self.exchange = ExchangeTracker(exchange_params)
+        self.rng = RandomStream(seed)
+        self.frozen = False
+        self.runs = 0
+        self.last_decision: Decision | None = None
+        self._n = self.learner.n_actions
+        self._n_states = self.learner.n_states
+        self._qa = self.learner._qa  # the learner's buffers, read directly on the hot path
+        self._va = self.learner._va
+        self._p_min = self.learner.params.p_min
+        self._sarsa = self.learner.params.method == 'sarsa'
+        self._needs_stats = self.mechanism.needs_stats
+        self._reset_run()
+
+    # --- the lockstep loop -------------------------------------------------------------
+
+    def _reset_run(self) -> None:
+        self.steps = 0
+        self.total_reward = 0.0
+        self.requested_steps = 0
+        self.accepted_steps = 0
+        self.polls = 0
+        self.accepts = 0
+        self._pending: tuple[int, int] | None = None
+        # SARSA(0) needs a_{t+1}: the last non-terminal transition waits for it.
+        self._deferred: tuple[int, int, float, int] | None = None
+
+    def begin_run(self) -> None:
+        """Start a run: no pending transition, per-run counters at zero."""
+        self._reset_run()
+        self.mechanism.begin_run()
+        self.exchange.begin_run()
+        self.last_decision = None
+
+    def _check_state(self, state: int) -> None:
+        if not 0 <= state < self._n_states:
+            raise ValueError(f'{self.name}: state {state!r} is outside 0..{self._n_states - 1}')
+
+    def learn(self, state: int, reward: float | None, terminal: bool) -> None:
+        """Learn phase: update Q from the pending transition, then count the visit of `state`.
+
+        Args:
+            state: The robot's state now (after the last world step, or the initial state).
+            reward: The reward for the pending action; None when nothing is pending (the
+                first learn of a run).
+            terminal: The last action ended the robot's task: no bootstrap, no visit counted.
+
+        Raises:
+            ValueError: On an out-of-range state, a missing or non-finite reward.
+        """
+        self._check_state(state)
+        pending = self._pending
+        if pending is not None:
+            if reward is None:
+                raise ValueError(f'{self.name}: a transition is pending, reward is required')
+            if reward - reward != 0.0:
+                raise ValueError(f'{self.name}: reward must be finite, got {reward!r}')
+            self.total_reward += reward
+            self._pending = None
+            if not self.frozen:
+                s, a = pending
+                learner = self.learner
+                if not self._sarsa:
+                    learner.update(s, a, reward, state, terminal)
+                else:
+                    deferred = self._deferred
+                    if deferred is not None:  # its a_next is the pending action
+                        learner.update(deferred[0], deferred[1], deferred[2], deferred[3],
+                                       False, a)
+                        self._deferred = None
+                    if terminal:
+                        learner.update(s, a, reward, None, True)
+                    else:
+                        self._deferred = (s, a, reward, state)
+        elif reward is not None and reward - reward != 0.0:
+            raise ValueError(f'{self.name}: reward must be finite, got {reward!r}')
+        if not terminal and not self.frozen:
+            v = self._va[state]
+            if v < 4294967295:
+                self._va[state] = v + 1
+
+    def act(self, state: int, advisers: Sequence[Adviser] = ()) -> int:
+        """Act phase: ask the mechanism (advisers are only read) and sample an action.
+
+        Args:
+            state: The robot's current state.
+            advisers: The advisers available at this step (the agent itself is skipped).
+
+        Returns:
+            The action index; `last_decision` records what the mechanism did.
+        """
+        if not 0 <= state < self._n_states:
+            raise ValueError(f'{self.name}: state {state!r} is outside 0..{self._n_states - 1}')
+        n = self._n
+        i = state * n
+        row = self._qa[i:i + n].tolist()
+        visits = self._va[state]
+        probs = fast_boltzmann(row, visits, self._p_min)
+        for adviser in advisers:
+            if adviser is self:
+                advisers = [x for x in advisers if x is not self]
+                break
+        rng = self.rng
+        if self._needs_stats:
+            decision = self.mechanism.decide(state, probs, visits, advisers, rng, row,
+                                             self.exchange.stats())
+        else:
+            decision = self.mechanism.decide(state, probs, visits, advisers, rng)
+        u = rng.random()
+        action = n - 1
+        total = 0.0
+        for index, p in enumerate(decision.probabilities):
+            total += p
+            if u < total:
+                action = index
+                break
+        self.steps += 1
+        if decision.requested:
+            self.requested_steps += 1
+            self.polls += len(decision.polled)
+            if decision.accepted:
+                self.accepted_steps += 1
+                self.accepts += decision.accepted
+        self.exchange.record(row[action])
+        self._pending = (state, action)
+        self.last_decision = decision
+        return action
+
+    def end_run(self) -> RunStats:
+        """Close the run and return its `RunStats`.
+
+        Flushes a waiting SARSA(0) update and folds the Advice Exchange statistics.
+
+        A pending transition that was not learned (the runner skipped the final learn) is
+        dropped. A SARSA(0) transition still waiting for its next action (a truncated run)
+        bootstraps with an action sampled from the robot's own policy.
+        """
+        deferred = self._deferred
+        if deferred is not None and not self.frozen:
+            s0, a0, r0, s1 = deferred
+            p = self.learner.probabilities(s1)
+            u = self.rng.random()
+            a1, total = self._n - 1, 0.0
+            for index, prob in enumerate(p):
+                total += prob
+                if u < total:
+                    a1 = index
+                    break
+            self.learner.update(s0, a0, r0, s1, False, a1)
+        self._deferred = None
+        self._pending = None
+        self.mechanism.end_run()
+        self.exchange.end_run()
+        steps = self.steps
+        stats = RunStats(
+            run=self.runs, steps=steps, requested_steps=self.requested_steps,
+            accepted_steps=self.accepted_steps,
+            requested_fraction=self.requested_steps / steps if steps else 0.0,
+            accepted_fraction=self.accepted_steps / steps if steps else 0.0,
+            polls=self.polls, accepts=self.accepts,
+            relevance=dict(self.mechanism.relevance), total_reward=self.total_reward)
+        self.runs += 1
+        return stats
+
+    # --- being an adviser --------------------------------------------------------------
+
+    def advise(self, state: int) -> Advice | None:
+        """Return this robot's advice for `state` (never changes the robot)."""
+        return self.learner.advice(state)
+
+    def exchange_stats(self) -> ExchangeStats | None:
+        """Return this robot's Advice Exchange statistics."""
+        return self.exchange.stats()
+
+    def freeze(self) -> None:
+        """Stop learning: no Q updates, no visit counts (an expert while it advises)."""
+        self.frozen = True
+
+    def relevance(self) -> dict[str, float]:
+        """Return the relevance omega of every adviser known so far (first-seen order)."""
+        return dict(self.mechanism.relevance)
+
+    # --- persistence -------------------------------------------------------------------
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write everything needed to resume this robot to `path`, atomically.
+
+        Q, visits, the mechanism (meta-MDP table, relevance, counters), the Advice Exchange
+        statistics, the generator's exact position, the run counter and any in-run state.
+        """
+        mech_meta, mech_arrays = self.mechanism.state_dict()
+        meta: dict[str, Any] = {
+            'name': self.name, 'robot_type': self.robot_type,
+            'learner': self.learner.meta(), 'mechanism': self.mechanism.kind,
+            'mechanism_state': mech_meta, 'exchange': self.exchange.get_state(),
+            'rng': self.rng.get_state(), 'runs': self.runs, 'frozen': self.frozen,
+            'run_state': {
+                'steps': self.steps, 'total_reward': self.total_reward,
+                'requested_steps': self.requested_steps, 'accepted_steps': self.accepted_steps,
+                'polls': self.polls, 'accepts': self.accepts,
+                'pending': list(self._pending) if self._pending is not None else None,
+                'deferred': list(self._deferred) if self._deferred is not None else None,
+            },
+        }
+        arrays = dict(self.learner.state_arrays())
+        for key, value in mech_arrays.items():
+            arrays['mechanism.' + key] = value
+        write_checkpoint(path, KIND, meta, arrays)
+
+    def load(self, path: str | os.PathLike[str], *, check_name: bool = True) -> None:
+        """Restore this robot from a file written by `save`.
+
+        Everything is validated before anything changes: a bad file leaves the agent as it
+        was.
+
+        Args:
+            path: The checkpoint.
+            check_name: Refuse a checkpoint of a robot with another name.
+
+        Raises:
+            CheckpointError: Naming the file and what is wrong or does not match.
+        """
+        meta, arrays = read_checkpoint(path, KIND)
+        try:
+            if check_name and meta['name'] != self.name:
+                raise CheckpointError(
+                    f'{path}: checkpoint of robot {meta["name"]!r}, this is {self.name!r}')
+            if meta['mechanism'] != self.mechanism.kind:
+                raise CheckpointError(f'{path}: mechanism {meta["mechanism"]!r}, this robot '
+                                      f'uses {self.mechanism.kind!r}')
+            learner_meta = meta['learner']
+            if (learner_meta['n_states'], learner_meta['n_actions']) != (
+                    self.learner.n_states, self.learner.n_actions):
+                raise CheckpointError(
+                    f'{path}: table of {learner_meta["n_states"]} x {learner_meta["n_actions"]}'
+                    f', this robot has {self.learner.n_states} x {self.learner.n_actions}')
+            q, visits = self.learner.check_arrays(path, arrays)
+            mech_arrays = {k.split('.', 1)[1]: v for k, v in arrays.items()
+                           if k.startswith('mechanism.')}
+            # Validate the mechanism, generator and counters on scratch copies first.
+            probe = make_mechanism(self.mechanism.kind, self.learner.n_actions,
+                                   self.mechanism.params)
+            probe.load_state(meta['mechanism_state'], mech_arrays)
+            rng = RandomStream(0)
+            rng.set_state(meta['rng'])
+            exchange = ExchangeTracker()
+            exchange.set_state(meta['exchange'])
+            run = meta['run_state']
+            pending = run['pending']
+            deferred = run['deferred']
+            run_values = (int(run['steps']), float(run['total_reward']),
+                          int(run['requested_steps']), int(run['accepted_steps']),
+                          int(run['polls']), int(run['accepts']))
+            runs, frozen = int(meta['runs']), bool(meta['frozen'])
+        except CheckpointError:
+            raise
+        except (KeyError, TypeError, ValueError, IndexError) as error:
+            raise CheckpointError(f'{path}: malformed robot checkpoint ({error!r})') from None
+        # Nothing can fail from here on.
+        self.learner.assign_arrays(q, visits)
+        self.mechanism.load_state(meta['mechanism_state'], mech_arrays)
+        self.rng.set_state(meta['rng'])
+        self.exchange.set_state(meta['exchange'])
+        self.robot_type = str(meta['robot_type'])
+        self.runs, self.frozen = runs, frozen
+        (self.steps, self.total_reward, self.requested_steps, self.accepted_steps,
+         self.polls, self.accepts) = run_values
+        self._pending = (int(pending[0]), int(pending[1])) if pending else None
+        self._deferred = ((int(deferred[0]), int(deferred[1]), float(deferred[2]),
+                           int(deferred[3])) if deferred else None)
+
+    def __repr__(self) -> str:
+        return (f'RobotAgent(name={self.name!r}, robot_type={self.robot_type!r}, '
+                f'mechanism={self.mechanism.kind!r}, runs={self.runs})')
+
+
+__all__ = ['AdviceExchange', 'NoAdvice', 'PreferenceAdvice', 'RobotAgent', 'RunStats']

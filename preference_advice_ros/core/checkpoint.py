@@ -1,0 +1,154 @@
+"""Checkpoint files: numpy arrays plus a JSON header, checksummed, written atomically.
+
+Layout: the magic `PADVCKPT`, the header length (uint64, little endian), the UTF-8 JSON
+header (kind, metadata, and name / dtype / shape of every array), the raw C-order bytes of the
+arrays, and finally the SHA-256 of everything before it. A file is written to a temporary
+file in the same folder, fsynced and moved over the target with `os.replace`, so a crash
+mid-save leaves the previous file intact; reading checks the checksum before trusting a byte.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import struct
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+MAGIC = b'PADVCKPT'
+VERSION = 1
+_DIGEST = 32
+
+
+class CheckpointError(ValueError):
+    """A checkpoint file is missing, corrupt, or does not match what reads it."""
+
+
+def write_checkpoint(path: str | os.PathLike[str], kind: str, meta: Mapping[str, Any],
+                     arrays: Mapping[str, np.ndarray]) -> None:
+    """Write `arrays` and `meta` to `path` atomically.
+
+    Args:
+        path: The target file; its folder must exist.
+        kind: What the file holds, checked on reading (for example 'tabular_learner').
+        meta: JSON-serialisable metadata.
+        arrays: Named numpy arrays (any shape, numeric dtype).
+    """
+    target = Path(path)
+    specs = []
+    for name, array in arrays.items():
+        specs.append({'name': name, 'dtype': np.dtype(array.dtype).str,
+                      'shape': list(array.shape)})
+    header = json.dumps({'version': VERSION, 'kind': kind, 'meta': meta, 'arrays': specs},
+                        sort_keys=True).encode('utf-8')
+    digest = hashlib.sha256()
+    fd, tmp_name = tempfile.mkstemp(prefix=f'.{target.name}.', suffix='.tmp',
+                                    dir=target.parent if str(target.parent) else '.')
+    try:
+        with os.fdopen(fd, 'wb') as handle:
+            for chunk in (MAGIC, struct.pack('<Q', len(header)), header):
+                handle.write(chunk)
+                digest.update(chunk)
+            for array in arrays.values():
+                data = memoryview(np.ascontiguousarray(array)).cast('B')
+                handle.write(data)
+                digest.update(data)
+            handle.write(digest.digest())
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp_name, target)
+    except BaseException:
+        try:
+            os.unlink(tmp_name)
+        except FileNotFoundError:
+            pass
+        raise
+    try:  # make the rename itself durable
+        dir_fd = os.open(target.parent if str(target.parent) else '.', os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(dir_fd)
+    except OSError:
+        pass
+    finally:
+        os.close(dir_fd)
+
+
+def read_checkpoint(path: str | os.PathLike[str],
+                    kind: str) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """Read and verify a checkpoint written by `write_checkpoint`.
+
+    Returns:
+        (meta, arrays): the metadata and fresh arrays (not views of the file).
+
+    Raises:
+        CheckpointError: If the file is missing, truncated, corrupt (checksum), of another
+            kind or version, or its header is malformed; the message names the file.
+    """
+    target = Path(path)
+    try:
+        blob = target.read_bytes()
+    except FileNotFoundError:
+        raise CheckpointError(f'{target}: no such checkpoint file') from None
+    except OSError as error:
+        raise CheckpointError(f'{target}: cannot read checkpoint ({error})') from None
+    if len(blob) < len(MAGIC) + 8 + _DIGEST or not blob.startswith(MAGIC):
+        raise CheckpointError(f'{target}: not a checkpoint file (bad magic or truncated)')
+    body, stored = blob[:-_DIGEST], blob[-_DIGEST:]
+    if hashlib.sha256(body).digest() != stored:
+        raise CheckpointError(f'{target}: checksum mismatch (file is corrupt or truncated)')
+    (header_len,) = struct.unpack_from('<Q', body, len(MAGIC))
+    start = len(MAGIC) + 8
+    try:
+        header = json.loads(body[start:start + header_len].decode('utf-8'))
+        version, file_kind = header['version'], header['kind']
+        meta, specs = header['meta'], header['arrays']
+    except (ValueError, KeyError, TypeError, UnicodeDecodeError) as error:
+        raise CheckpointError(f'{target}: malformed header ({error})') from None
+    if version != VERSION:
+        raise CheckpointError(f'{target}: checkpoint version {version}, expected {VERSION}')
+    if file_kind != kind:
+        raise CheckpointError(f'{target}: holds a {file_kind!r}, expected a {kind!r}')
+    arrays: dict[str, np.ndarray] = {}
+    offset = start + header_len
+    for spec in specs:
+        try:
+            dtype = np.dtype(spec['dtype'])
+            shape = tuple(int(x) for x in spec['shape'])
+        except (KeyError, TypeError, ValueError) as error:
+            raise CheckpointError(f'{target}: malformed array entry ({error})') from None
+        nbytes = dtype.itemsize * int(np.prod(shape, dtype=np.int64))
+        if offset + nbytes > len(body):
+            raise CheckpointError(f'{target}: array {spec["name"]!r} is truncated')
+        arrays[spec['name']] = np.frombuffer(
+            body, dtype=dtype, count=nbytes // dtype.itemsize, offset=offset
+        ).reshape(shape).copy()
+        offset += nbytes
+    if offset != len(body):
+        raise CheckpointError(f'{target}: {len(body) - offset} unexpected trailing bytes')
+    return meta, arrays
+
+
+def expect_array(path: str | os.PathLike[str], arrays: Mapping[str, np.ndarray], name: str,
+                 dtype: np.dtype[Any] | type, shape: tuple[int, ...]) -> np.ndarray:
+    """Return `arrays[name]` after checking its dtype and shape against what is expected.
+
+    Raises:
+        CheckpointError: Naming the file, the array and the mismatch.
+    """
+    if name not in arrays:
+        raise CheckpointError(f'{path}: no array {name!r} (has {sorted(arrays)})')
+    array = arrays[name]
+    if array.dtype != np.dtype(dtype):
+        raise CheckpointError(
+            f'{path}: array {name!r} has dtype {array.dtype}, expected {np.dtype(dtype)}')
+    if array.shape != tuple(shape):
+        raise CheckpointError(
+            f'{path}: array {name!r} has shape {array.shape}, expected {tuple(shape)}')
+    return array

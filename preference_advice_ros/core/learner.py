@@ -1,0 +1,253 @@
+"""The tabular learner each robot runs: Q-learning or SARSA(0) with GLIE Boltzmann.
+
+Updates follow eq 4 (Q-learning) or eq 5 (SARSA(0)); exploration eqs 6 and 16 with the 0.02
+floor of section 4.
+
+Storage: Q is float32 [n_states, n_actions] and the visit counts v_t(s) uint32 [n_states],
+12.5 MB at 625,000 x 4. The bytes live in `array.array`s so that the hot path reads and writes
+single values and rows as plain Python floats (a numpy call costs ~1 us, more than the
+arithmetic for 4 actions); `q` and `visits` are numpy views of the same memory, for analysis,
+plotting and checkpoints.
+"""
+
+from __future__ import annotations
+
+import array
+import math
+import os
+from collections.abc import Sequence
+
+import numpy as np
+
+from preference_advice_ros.core.checkpoint import (
+    CheckpointError,
+    expect_array,
+    read_checkpoint,
+    write_checkpoint,
+)
+from preference_advice_ros.core.interfaces import Advice
+from preference_advice_ros.core.params import LearnerParams
+from preference_advice_ros.core.preference import fast_boltzmann, fast_preferences
+
+KIND = 'tabular_learner'
+_MAX_VISITS = 2**32 - 1
+# Learning rates for small visit counts, precomputed (pow costs more than a list lookup).
+_ALPHA_CACHE = 4096
+
+if array.array('I').itemsize != 4 or array.array('f').itemsize != 4:  # pragma: no cover
+    raise ImportError('this platform has no 4-byte array typecodes I and f')
+
+
+class TabularLearner:
+    """One robot's Q-table, visit counts and GLIE Boltzmann policy.
+
+    Args:
+        n_states: Number of discrete states (625,000 in the foraging task).
+        n_actions: Number of actions n >= 2 (4 in the foraging task).
+        params: Hyperparameters; defaults to `LearnerParams()` (= config/learning.yaml).
+        rng: Optional generator for `sample_action` (the agent samples with its own).
+    """
+
+    def __init__(self, n_states: int, n_actions: int, params: LearnerParams | None = None,
+                 rng: np.random.Generator | None = None) -> None:
+        for name, value, low in (('n_states', n_states, 1), ('n_actions', n_actions, 2)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+                raise ValueError(f'{name}: expected an integer, got {value!r}')
+            if value < low:
+                raise ValueError(f'{name}: must be >= {low}, got {value}')
+        self.n_states = int(n_states)
+        self.n_actions = int(n_actions)
+        self.params = params if params is not None else LearnerParams()
+        if self.params.p_min * self.n_actions > 1.0:
+            raise ValueError(f'p_min: {self.params.p_min} x {n_actions} actions exceeds 1')
+        self.rng = rng
+        self._qa = array.array('f', bytes(4 * self.n_states * self.n_actions))
+        self._va = array.array('I', bytes(4 * self.n_states))
+        self.q = np.frombuffer(self._qa, dtype=np.float32).reshape(self.n_states,
+                                                                   self.n_actions)
+        self.visits = np.frombuffer(self._va, dtype=np.uint32)
+        if self.params.q_init != 0.0:
+            self.q.fill(self.params.q_init)
+        self._gamma = float(self.params.gamma)
+        self._sigma = float(self.params.sigma)
+        self._p_min = float(self.params.p_min)
+        self._sarsa = self.params.method == 'sarsa'
+        self._alpha = [(1.0 + v) ** -self._sigma for v in range(_ALPHA_CACHE)]
+        self._uniform = tuple([1.0 / self.n_actions] * self.n_actions)
+
+    # --- reading -----------------------------------------------------------------------
+
+    def _check_state(self, s: int, name: str = 'state') -> None:
+        if not 0 <= s < self.n_states:
+            raise ValueError(f'{name}: {s!r} is outside 0..{self.n_states - 1}')
+
+    def q_row(self, s: int) -> list[float]:
+        """Return Q(s, .) as Python floats."""
+        self._check_state(s)
+        n = self.n_actions
+        return self._qa[s * n:s * n + n].tolist()
+
+    def probabilities(self, s: int) -> list[float]:
+        """Return the GLIE Boltzmann probabilities p(s, .) (eqs 6, 16, floor p_min)."""
+        self._check_state(s)
+        n = self.n_actions
+        return fast_boltzmann(self._qa[s * n:s * n + n].tolist(), self._va[s], self._p_min)
+
+    def advice(self, s: int) -> Advice:
+        """Return this learner's advice for state `s`: K(s), psi(s), p(s), sum Q(s, .)."""
+        self._check_state(s)
+        n = self.n_actions
+        row = self._qa[s * n:s * n + n].tolist()
+        v = self._va[s]
+        p = fast_boltzmann(row, v, self._p_min)
+        k, psi = fast_preferences(p)
+        return Advice(tuple(k), psi, v >= 1, tuple(p), math.fsum(row))
+
+    def alpha(self, s: int) -> float:
+        """Return the learning rate 1 / (1 + v_t(s))^sigma of state `s`."""
+        self._check_state(s)
+        v = self._va[s]
+        return self._alpha[v] if v < _ALPHA_CACHE else (1.0 + v) ** -self._sigma
+
+    def greedy_policy(self) -> np.ndarray:
+        """Return argmax_a Q(s, a) for every state (ties: the lowest action index)."""
+        return np.argmax(self.q, axis=1)
+
+    def sample_action(self, s: int) -> int:
+        """Draw an action from p(s, .) with the learner's own generator."""
+        if self.rng is None:
+            raise RuntimeError('this learner was built without a generator (rng=None)')
+        u = float(self.rng.random())
+        total = 0.0
+        p = self.probabilities(s)
+        for action, prob in enumerate(p):
+            total += prob
+            if u < total:
+                return action
+        return self.n_actions - 1
+
+    # --- learning ----------------------------------------------------------------------
+
+    def update(self, s: int, a: int, r: float, s_next: int | None, terminal: bool,
+               a_next: int | None = None) -> float:
+        """Apply one update of Q(s, a): eq 4 (Q-learning) or eq 5 (SARSA(0)).
+
+        alpha = 1 / (1 + v_t(s))^sigma uses the visits counted so far (the lockstep loop
+        counts a state when the robot arrives in it, before it acts there).
+
+        Args:
+            s: The state the action was taken in.
+            a: The action taken.
+            r: The reward received (finite).
+            s_next: The state reached; ignored (may be None) when `terminal`.
+            terminal: No bootstrap: the target is r alone.
+            a_next: SARSA(0) only: the action chosen in `s_next` (required unless terminal).
+
+        Returns:
+            The new value of Q(s, a) (as stored, float32).
+        """
+        n = self.n_actions
+        self._check_state(s)
+        if not 0 <= a < n:
+            raise ValueError(f'action: {a!r} is outside 0..{n - 1}')
+        if r - r != 0.0:  # NaN or +-inf
+            raise ValueError(f'reward: must be finite, got {r!r}')
+        if terminal:
+            target = r
+        else:
+            if s_next is None:
+                raise ValueError('s_next: required unless terminal')
+            self._check_state(s_next, 's_next')
+            j = s_next * n
+            if self._sarsa:
+                if a_next is None or not 0 <= a_next < n:
+                    raise ValueError(f'a_next: SARSA(0) needs the next action, got {a_next!r}')
+                target = r + self._gamma * self._qa[j + a_next]
+            else:
+                target = r + self._gamma * max(self._qa[j:j + n].tolist())
+        v = self._va[s]
+        alpha = self._alpha[v] if v < _ALPHA_CACHE else (1.0 + v) ** -self._sigma
+        i = s * n + a
+        qa = self._qa
+        qa[i] = qa[i] + alpha * (target - qa[i])
+        return qa[i]
+
+    def count_visit(self, s: int) -> int:
+        """Count a visit of state `s` (v_t(s) += 1, saturating) and return the new count."""
+        self._check_state(s)
+        v = self._va[s]
+        if v < _MAX_VISITS:
+            v += 1
+            self._va[s] = v
+        return v
+
+    def reset(self) -> None:
+        """Forget everything: Q back to q_init, visits to 0."""
+        self.q.fill(self.params.q_init)
+        self.visits.fill(0)
+
+    # --- persistence -------------------------------------------------------------------
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """Return the arrays a checkpoint must hold (views, not copies)."""
+        return {'q': self.q, 'visits': self.visits}
+
+    def check_arrays(self, path: str | os.PathLike[str],
+                     arrays: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Validate checkpoint arrays against this learner's shape and dtypes."""
+        q = expect_array(path, arrays, 'q', np.float32, (self.n_states, self.n_actions))
+        visits = expect_array(path, arrays, 'visits', np.uint32, (self.n_states,))
+        if not np.all(np.isfinite(q)):
+            raise CheckpointError(f'{path}: array q holds NaN or infinite values')
+        return q, visits
+
+    def assign_arrays(self, q: np.ndarray, visits: np.ndarray) -> None:
+        """Copy validated arrays in place (the hot-path buffers stay the same objects)."""
+        np.copyto(self.q, q)
+        np.copyto(self.visits, visits)
+
+    def meta(self) -> dict[str, object]:
+        """Return the metadata a checkpoint records about this learner."""
+        return {'n_states': self.n_states, 'n_actions': self.n_actions,
+                'params': self.params.to_dict()}
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write Q and the visit counts to `path` atomically (temp file, fsync, replace)."""
+        write_checkpoint(path, KIND, self.meta(), self.state_arrays())
+
+    def load(self, path: str | os.PathLike[str]) -> None:
+        """Replace Q and the visit counts with those saved in `path`.
+
+        Everything is validated (checksum, kind, shape, dtype, finite values) before the
+        learner changes, so a bad file leaves the learner as it was.
+
+        Raises:
+            CheckpointError: Naming the file and the problem.
+        """
+        _, arrays = read_checkpoint(path, KIND)
+        q, visits = self.check_arrays(path, arrays)
+        self.assign_arrays(q, visits)
+
+    def __repr__(self) -> str:
+        return (f'TabularLearner(n_states={self.n_states}, n_actions={self.n_actions}, '
+                f'params={self.params!r})')
+
+
+def learner_from_arrays(q: Sequence[Sequence[float]] | np.ndarray,
+                        visits: Sequence[int] | np.ndarray,
+                        params: LearnerParams | None = None) -> TabularLearner:
+    """Build a learner holding the given Q-table and visit counts (tests, fixed advisers)."""
+    q_arr = np.asarray(q, dtype=np.float64)
+    v_arr = np.asarray(visits)
+    if q_arr.ndim != 2:
+        raise ValueError(f'q: expected a 2-D table, got shape {q_arr.shape}')
+    if v_arr.shape != (q_arr.shape[0],):
+        raise ValueError(f'visits: expected shape ({q_arr.shape[0]},), got {v_arr.shape}')
+    if not np.all(np.isfinite(q_arr)):
+        raise ValueError('q: contains NaN or infinite values')
+    if np.any(v_arr < 0):
+        raise ValueError('visits: negative visit counts')
+    learner = TabularLearner(q_arr.shape[0], q_arr.shape[1], params)
+    learner.q[:] = q_arr
+    learner.visits[:] = v_arr
+    return learner

@@ -1,0 +1,179 @@
+"""Hyperparameters of the learner and the advice mechanisms.
+
+Frozen dataclasses with a docstring per field. The defaults equal `config/learning.yaml`
+(a test compares them); `from_mapping` builds one from a YAML section or ROS parameters and
+rejects unknown keys and out-of-range values with a message naming the key.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from typing import Any, TypeVar
+
+from preference_advice_ros.config import load_section
+
+_T = TypeVar('_T', bound='_Params')
+
+# (low, high, low_inclusive, high_inclusive) per numeric field, or a tuple of allowed strings.
+_Range = tuple[float, float, bool, bool]
+
+
+class _Params:
+    """Validation shared by the parameter dataclasses."""
+
+    _RANGES: dict[str, _Range | tuple[str, ...]] = {}
+    _SECTION = ''
+
+    def __post_init__(self) -> None:
+        name = type(self).__name__
+        for spec in fields(self):  # type: ignore[arg-type]
+            key = spec.name
+            value = getattr(self, key)
+            allowed = self._RANGES.get(key)
+            if spec.type in ('bool', bool):
+                if not isinstance(value, bool):
+                    raise ValueError(f'{name}.{key}: expected true/false, got {value!r}')
+                continue
+            if spec.type in ('str', str):
+                if not isinstance(value, str) or (allowed and value not in allowed):
+                    raise ValueError(f'{name}.{key}: expected one of {allowed}, got {value!r}')
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f'{name}.{key}: expected a number, got {value!r}')
+            if spec.type in ('int', int):
+                if int(value) != value:
+                    raise ValueError(f'{name}.{key}: expected an integer, got {value!r}')
+                object.__setattr__(self, key, int(value))
+            elif not math.isfinite(value):
+                raise ValueError(f'{name}.{key}: must be finite, got {value!r}')
+            else:
+                object.__setattr__(self, key, float(value))
+            if allowed is not None:
+                low, high, low_in, high_in = allowed  # type: ignore[misc]
+                ok = (value >= low if low_in else value > low) and (
+                    value <= high if high_in else value < high)
+                if not ok:
+                    lo_b = '[' if low_in else '('
+                    hi_b = ']' if high_in else ')'
+                    raise ValueError(
+                        f'{name}.{key}: {value!r} is outside {lo_b}{low}, {high}{hi_b}')
+
+    @classmethod
+    def from_mapping(cls: type[_T], mapping: Mapping[str, Any] | None) -> _T:
+        """Build from a mapping (a YAML section, ROS parameters); missing keys keep defaults.
+
+        Raises:
+            ValueError: If a key is unknown or a value is of the wrong type or out of range;
+                the message names the key.
+        """
+        mapping = dict(mapping or {})
+        known = {spec.name for spec in fields(cls)}  # type: ignore[arg-type]
+        unknown = sorted(set(mapping) - known)
+        if unknown:
+            raise ValueError(
+                f'{cls.__name__}: unknown key(s) {unknown}; known keys are {sorted(known)}')
+        return cls(**mapping)
+
+    @classmethod
+    def from_config(cls: type[_T], file_name: str = 'learning.yaml') -> _T:
+        """Build from this class's section of a YAML file in `config/`."""
+        return cls.from_mapping(load_section(file_name, cls._SECTION))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return the fields as a plain dict (for checkpoints and ROS parameters)."""
+        return {spec.name: getattr(self, spec.name) for spec in fields(self)}  # type: ignore
+
+
+@dataclass(frozen=True)
+class LearnerParams(_Params):
+    """Hyperparameters of the tabular learner (paper section 4)."""
+
+    method: str = 'q_learning'
+    """Update rule: 'q_learning' (eq 4, the paper's choice) or 'sarsa' (SARSA(0), eq 5)."""
+
+    gamma: float = 0.3
+    """Discount factor gamma of eqs 4 and 5 (paper section 4)."""
+
+    sigma: float = 0.9
+    """Exponent of the learning rate alpha = 1 / (1 + v_t(s))^sigma (paper section 4)."""
+
+    p_min: float = 0.02
+    """Minimum probability of every action after mixing Boltzmann with uniform (section 4)."""
+
+    q_init: float = 0.0
+    """Initial value of every Q(s, a): novices start from zero (paper section 4)."""
+
+    _RANGES = {
+        'method': ('q_learning', 'sarsa'),
+        'gamma': (0.0, 1.0, True, False),
+        'sigma': (0.5, 1.0, False, True),  # alpha's decay must satisfy Robbins-Monro
+        'p_min': (0.0, 0.5, True, True),   # checked against n (p_min * n <= 1) by the learner
+        'q_init': (-1e30, 1e30, True, True),
+    }
+    _SECTION = 'learner'
+
+
+@dataclass(frozen=True)
+class PreferenceAdviceParams(_Params):
+    """Hyperparameters of the Preference Advice mechanism (paper section 3.3)."""
+
+    delta: float = 2.5
+    """Coefficient delta of the accept reward, eq 20 (paper section 4)."""
+
+    rho: float = 0.99
+    """Decay rate rho of the relevance moving average, eq 22 (notes, ref)."""
+
+    epsilon: float = 0.05
+    """Probability of a random meta-MDP action (epsilon-greedy, paper section 4)."""
+
+    gamma_a: float = 0.3
+    """Discount of the meta-MDP's Q-learning; its alpha is 1 / (1 + visits) (notes, ref)."""
+
+    psi_bins: int = 50
+    """Discretisation intervals u of the confidence psi_o in the meta state (notes, ref)."""
+
+    experience_bins: int = 50
+    """Discretisation intervals of the experience 1 / v_t(s) in the meta state (notes, ref)."""
+
+    strict_confidence: bool = True
+    """Meta state bit is psi_m > psi_o (paper); False uses the reference code's >=."""
+
+    clip_similarity: bool = False
+    """Clip beta (eq 21) at 0 as the reference code does; False keeps the paper's signed beta."""
+
+    _RANGES = {
+        'delta': (0.0, 1e6, False, True),
+        'rho': (0.0, 1.0, True, True),
+        'epsilon': (0.0, 1.0, True, True),
+        'gamma_a': (0.0, 1.0, True, False),
+        'psi_bins': (1, 10_000, True, True),
+        'experience_bins': (1, 10_000, True, True),
+    }
+    _SECTION = 'preference_advice'
+
+
+@dataclass(frozen=True)
+class AdviceExchangeParams(_Params):
+    """Hyperparameters of the Advice Exchange baseline (Nunes & Oliveira; notes, ref)."""
+
+    delta: float = 0.95
+    """First condition: advice only if q_ep of the advisee < delta * q_ep of the adviser."""
+
+    rho: float = 0.95
+    """Third condition: advice only if sum_a Q_i(s, a) < rho * sum_a Q_k(s, a)."""
+
+    cq_decay: float = 0.9
+    """Current quality update after each run: cq <- cq_decay cq + (1 - cq_decay) q_ep."""
+
+    bq_decay: float = 0.9
+    """Best quality decay after a run that does not beat it: bq <- bq_decay bq."""
+
+    _RANGES = {
+        'delta': (0.0, 1e6, False, True),
+        'rho': (0.0, 1e6, False, True),
+        'cq_decay': (0.0, 1.0, True, True),
+        'bq_decay': (0.0, 1.0, True, True),
+    }
+    _SECTION = 'advice_exchange'

@@ -1,0 +1,258 @@
+"""The paper's equations, one small pure function each (sections 3 and 4).
+
+The public functions take plain sequences or numpy arrays of length n >= 2, validate them
+(length, finite values, visit counts) and return numpy arrays or floats. They are the
+reference the hot path is tested against: the `fast_*` functions below compute the same
+quantities on plain Python floats without validation or numpy overhead (with n = 4 a numpy
+call costs more than the arithmetic), and the learner and mechanisms use those.
+
+Symbols follow the paper: n actions, eps = 1/n (eq 7), d(a) = p(a) - eps, k the preference
+levels (eq 9), lambda_ the influence of advice (eq 17), psi the confidence (eq 19).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+# Rounding slack for the bounds checks of Lemma 3.5 (values come from float32/float64 maths).
+_TOL = 1e-9
+
+ArrayLike = Sequence[float] | np.ndarray
+
+
+def _vector(values: ArrayLike, name: str, n: int | None = None) -> np.ndarray:
+    """Return `values` as a finite 1-D float64 array of length >= 2 (or exactly `n`)."""
+    try:
+        array = np.asarray(values, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f'{name}: expected a sequence of numbers ({error})') from None
+    if array.ndim != 1:
+        raise ValueError(f'{name}: expected a 1-D vector, got shape {array.shape}')
+    if array.size < 2:
+        raise ValueError(f'{name}: expected at least 2 actions, got {array.size}')
+    if n is not None and array.size != n:
+        raise ValueError(f'{name}: expected length {n}, got {array.size}')
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f'{name}: contains NaN or infinite values: {array.tolist()}')
+    return array
+
+
+def _visits(visits: float, name: str = 'visits', minimum: float = 0.0) -> float:
+    if isinstance(visits, bool):
+        raise ValueError(f'{name}: expected a number, got {visits!r}')
+    try:
+        value = float(visits)
+    except (TypeError, ValueError):
+        raise ValueError(f'{name}: expected a number, got {visits!r}') from None
+    if not math.isfinite(value):
+        raise ValueError(f'{name}: must be finite, got {visits!r}')
+    if value < minimum:
+        raise ValueError(f'{name}: must be >= {minimum:g}, got {visits!r}')
+    return value
+
+
+def _probability_vector(p: ArrayLike, name: str = 'p') -> np.ndarray:
+    array = _vector(p, name)
+    if np.any(array < -_TOL) or np.any(array > 1.0 + _TOL) or abs(array.sum() - 1.0) > 1e-6:
+        raise ValueError(f'{name}: not a probability distribution: {array.tolist()}')
+    return array
+
+
+def epsilon(n: int) -> float:
+    """Eq 7: the uniform probability eps = 1/n of n actions."""
+    if n < 2:
+        raise ValueError(f'n: expected at least 2 actions, got {n}')
+    return 1.0 / n
+
+
+def boltzmann(q: ArrayLike, visits: float, p_min: float = 0.02) -> np.ndarray:
+    """Eqs 6 and 16: GLIE Boltzmann action probabilities, mixed with uniform up to `p_min`.
+
+    tau = ln(v) / max_a |Q(s, a_max) - Q(s, a)|; where v <= 1 or all Q values are equal the
+    distribution is uniform. The result is mixed with the uniform distribution so that every
+    action keeps probability >= p_min (paper section 4; p_min = 0 gives the pure eq 6/16).
+
+    Args:
+        q: Q(s, a) for the n actions.
+        visits: v_t(s) >= 0.
+        p_min: The floor, 0 <= p_min <= 1/n.
+
+    Returns:
+        The n action probabilities.
+    """
+    q_arr = _vector(q, 'q')
+    v = _visits(visits)
+    n = q_arr.size
+    if not 0.0 <= p_min <= 1.0 / n:
+        raise ValueError(f'p_min: must be in [0, 1/n = {1.0 / n:g}], got {p_min!r}')
+    q_max = float(q_arr.max())
+    gap = q_max - float(q_arr.min())
+    if v <= 1.0 or gap <= 0.0:
+        p = np.full(n, 1.0 / n)
+    else:
+        tau = math.log(v) / gap
+        weights = np.exp(tau * (q_arr - q_max))  # shifted by the max: never overflows
+        p = weights / weights.sum()
+    return (1.0 - n * p_min) * p + p_min
+
+
+def preference_levels(p: ArrayLike) -> np.ndarray:
+    """Eq 9: k(a) = sign(d(a)) d(a)^2 with d(a) = p(a) - eps."""
+    p_arr = _probability_vector(p)
+    d = p_arr - 1.0 / p_arr.size
+    return d * np.abs(d)
+
+
+def influence(k_o: ArrayLike, visits: float) -> float:
+    """Eq 17: lambda_t(s) = (eps / v - 1)^2 + k_o(a_min) / eps^2, clamped at 0.
+
+    A negative value would invert the advice, so it is clamped at 0 (notes).
+
+    Args:
+        k_o: The advisee's current preference levels.
+        visits: v_t(s) >= 1 (the advisee has counted its visit to s).
+    """
+    k = _vector(k_o, 'k_o')
+    v = _visits(visits, minimum=1.0)
+    eps = 1.0 / k.size
+    return max(0.0, (eps / v - 1.0) ** 2 + float(k.min()) / (eps * eps))
+
+
+def combine(k_o: ArrayLike, k_m: ArrayLike, lam: float) -> np.ndarray:
+    """Eq 10: k_hat(a) = k_o(a) + lambda_ k_m(a)."""
+    k = _vector(k_o, 'k_o')
+    m = _vector(k_m, 'k_m', k.size)
+    lam_value = _visits(lam, 'lam')
+    return k + lam_value * m
+
+
+def advised_probabilities(k_hat: ArrayLike) -> np.ndarray:
+    """Eq 11: p_hat(a) proportional to eps + sign(k_hat(a)) sqrt(|k_hat(a)|).
+
+    Numerators below zero from rounding are clamped at 0 before normalising (notes).
+
+    Raises:
+        ValueError: If k_hat is outside Lemma 3.5's bounds [-eps^2, (1 - eps)^2].
+    """
+    k = _vector(k_hat, 'k_hat')
+    eps = 1.0 / k.size
+    if k.min() < -eps * eps - _TOL or k.max() > (1.0 - eps) ** 2 + _TOL:
+        raise ValueError(
+            f'k_hat: outside [-eps^2, (1 - eps)^2] = [{-eps * eps:g}, {(1 - eps) ** 2:g}]: '
+            f'{k.tolist()}')
+    numerators = np.maximum(eps + np.sign(k) * np.sqrt(np.abs(k)), 0.0)
+    total = numerators.sum()
+    if total <= 0.0:
+        raise ValueError(f'k_hat: every action has a zero numerator in eq 11: {k.tolist()}')
+    return numerators / total
+
+
+def confidence(p: ArrayLike) -> float:
+    """Eq 19: psi = sqrt(1 / (1 - eps)) * ||p - eps||, in [0, 1]."""
+    p_arr = _probability_vector(p)
+    eps = 1.0 / p_arr.size
+    d = p_arr - eps
+    return min(1.0, math.sqrt(float(d @ d) / (1.0 - eps)))
+
+
+def similarity(k_m: ArrayLike, k_o: ArrayLike) -> float:
+    """Eq 21: beta = (K_m / ||K_m||) . (K_o / ||K_o||); 0 when either vector is zero."""
+    m = _vector(k_m, 'k_m')
+    o = _vector(k_o, 'k_o', m.size)
+    norm = float(np.linalg.norm(m)) * float(np.linalg.norm(o))
+    if norm == 0.0:
+        return 0.0
+    return max(-1.0, min(1.0, float(m @ o) / norm))
+
+
+def relevance(omega: float, beta: float, rho: float) -> float:
+    """Eq 22: omega <- rho omega + (1 - rho) beta."""
+    for name, value in (('omega', omega), ('beta', beta), ('rho', rho)):
+        if not math.isfinite(value):
+            raise ValueError(f'{name}: must be finite, got {value!r}')
+    if not 0.0 <= rho <= 1.0:
+        raise ValueError(f'rho: must be in [0, 1], got {rho!r}')
+    return rho * omega + (1.0 - rho) * beta
+
+
+def advice_reward(accepted: bool, psi_o: float, psi_hat: float, delta: float) -> float:
+    """Eq 20: (1 + delta (psi_hat - psi_o))^2 when accepted, else (1 + psi_o)^2."""
+    for name, value in (('psi_o', psi_o), ('psi_hat', psi_hat)):
+        if not (math.isfinite(value) and -_TOL <= value <= 1.0 + _TOL):
+            raise ValueError(f'{name}: must be in [0, 1], got {value!r}')
+    if not (math.isfinite(delta) and delta > 0.0):
+        raise ValueError(f'delta: must be a positive number, got {delta!r}')
+    if accepted:
+        return (1.0 + delta * (psi_hat - psi_o)) ** 2
+    return (1.0 + psi_o) ** 2
+
+
+# --- The hot path: the same equations on plain Python floats, no validation. -------------
+# Callers guarantee lengths, finiteness and v >= 0; tests check agreement with the above.
+
+_exp = math.exp
+_log = math.log
+_sqrt = math.sqrt
+
+
+def fast_boltzmann(row: list[float], visits: float, p_min: float) -> list[float]:
+    """`boltzmann` for a validated row of Python floats."""
+    n = len(row)
+    if visits > 1.0:
+        q_max = max(row)
+        gap = q_max - min(row)
+        if gap > 0.0:
+            tau = _log(visits) / gap
+            weights = [_exp(tau * (q - q_max)) for q in row]
+            scale = (1.0 - n * p_min) / sum(weights)
+            return [w * scale + p_min for w in weights]
+    return [1.0 / n] * n
+
+
+def fast_preferences(p: list[float]) -> tuple[list[float], float]:
+    """Eqs 9 and 19 together: (k, psi) for a probability vector of Python floats."""
+    n = len(p)
+    eps = 1.0 / n
+    k = []
+    total = 0.0
+    for x in p:
+        d = x - eps
+        total += d * d
+        k.append(d * abs(d))
+    psi = _sqrt(total * n / (n - 1))  # 1 / (1 - eps) = n / (n - 1)
+    return k, (psi if psi < 1.0 else 1.0)
+
+
+def fast_advised(k_hat: list[float]) -> tuple[list[float], float]:
+    """Eqs 11 and 19 together: (p_hat, psi_hat) for combined levels of Python floats."""
+    n = len(k_hat)
+    eps = 1.0 / n
+    nums = []
+    for k in k_hat:
+        x = eps + _sqrt(k) if k >= 0.0 else eps - _sqrt(-k)
+        nums.append(x if x > 0.0 else 0.0)
+    scale = 1.0 / sum(nums)
+    p = [x * scale for x in nums]
+    total = 0.0
+    for x in p:
+        d = x - eps
+        total += d * d
+    psi = _sqrt(total * n / (n - 1))
+    return p, (psi if psi < 1.0 else 1.0)
+
+
+def fast_similarity(k_m: Sequence[float], k_o: Sequence[float]) -> float:
+    """`similarity` for two vectors of Python floats."""
+    dot = mm = oo = 0.0
+    for a, b in zip(k_m, k_o, strict=False):
+        dot += a * b
+        mm += a * a
+        oo += b * b
+    norm = _sqrt(mm * oo)
+    if norm == 0.0:
+        return 0.0
+    beta = dot / norm
+    return 1.0 if beta > 1.0 else (-1.0 if beta < -1.0 else beta)
