@@ -7,13 +7,21 @@
   <maintainer email="preference-advice-ros@example.com">preference_advice_ros developers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- The interfaces are built first (colcon orders packages by these dependencies). -->
+  <depend>preference_advice_interfaces</depend>
+
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
-  <exec_depend>preference_advice_interfaces</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <!-- pybullet and pettingzoo have no rosdep keys: `pip install -r requirements.txt`. -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

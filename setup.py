@@ -1,4 +1,8 @@
-"""ament_python package `preference_advice_ros`."""
+"""ament_python package `preference_advice_ros`.
+
+Built by `pip install -e .` (make venv) or by colcon; setup.cfg sends the console scripts to
+lib/preference_advice_ros/, where `ros2 run preference_advice_ros <name>` looks.
+"""
 
 from glob import glob
 
@@ -9,20 +13,27 @@ package_name = 'preference_advice_ros'
 setup(
     name=package_name,
     version='0.1.0',
-    packages=find_packages(exclude=['test', 'test.*']),
+    # Only the Python package itself: never test/, build trees or the venv.
+    packages=find_packages(include=[package_name, package_name + '.*']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/launch', glob('launch/*.py')),
     ],
-    install_requires=['setuptools', 'numpy', 'pyyaml'],
+    python_requires='>=3.11',
+    # The ROS side (rclpy, the interfaces) comes from ROS or the ros-jazzy-* wheels, see
+    # package.xml and requirements.txt; these are the plain-Python runtime dependencies.
+    install_requires=[
+        'setuptools', 'numpy', 'scipy', 'pyyaml', 'pybullet', 'pettingzoo', 'matplotlib',
+        'tqdm',
+    ],
+    extras_require={'test': ['pytest', 'hypothesis']},
     zip_safe=True,
     maintainer='preference_advice_ros developers',
     maintainer_email='preference-advice-ros@example.com',
     description='A ROS 2 robot team learning foraging with the Preference Advice mechanism.',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={
         'console_scripts': [
             'preference-advice = preference_advice_ros.cli:main',
