@@ -1,0 +1,193 @@
+"""Backends: who builds a trial's `Team` and `World` (protocols.py) from its `TeamSpec`.
+
+`embedded` (the fast path) builds `RobotAgent`s and a `ForagingArena` in the worker process.
+Other backends plug in through `register_backend(name, factory)`; a factory may be given as a
+callable or as an import path 'package.module:function', which is what lets worker processes
+(started with 'spawn', so they do not inherit the parent's registrations) find it. The ROS
+backend of issue 6 is pre-registered by import path:
+
+    preference_advice_ros.nodes.backend:make_team_and_world
+
+A factory takes a `TeamSpec` and returns `(team, world)`; the runner closes both when the
+trial ends (also on errors). Experts named in the spec are checkpoint files written by
+`RobotAgent.save`; a backend loads them frozen.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+from collections.abc import Sequence
+from typing import Any
+
+from preference_advice_ros.experiments.protocols import (
+    BackendFactory,
+    RobotRun,
+    Team,
+    TeamSpec,
+    World,
+)
+
+_REGISTRY: dict[str, BackendFactory | str] = {
+    'embedded': 'preference_advice_ros.experiments.backends:embedded_backend',
+    'ros': 'preference_advice_ros.nodes.backend:make_team_and_world',
+}
+
+
+def register_backend(name: str, factory: BackendFactory | str) -> None:
+    """Make a backend available to `--backend name`.
+
+    Args:
+        name: The backend's name on the command line.
+        factory: A callable `factory(spec) -> (team, world)`, or its import path
+            'package.module:function' (needed for worker processes to find it).
+
+    Raises:
+        ValueError: If the name is empty or the import path has no ':'.
+    """
+    if not name or not isinstance(name, str):
+        raise ValueError(f'backend name must be a non-empty string, got {name!r}')
+    if isinstance(factory, str) and ':' not in factory:
+        raise ValueError(f"backend {name}: import path {factory!r} must be 'module:function'")
+    _REGISTRY[name] = factory
+
+
+def backend_names() -> tuple[str, ...]:
+    """The registered backends' names."""
+    return tuple(_REGISTRY)
+
+
+def get_backend(name: str) -> BackendFactory:
+    """Return the factory of backend `name`, importing it if it is given by path.
+
+    Raises:
+        ValueError: If the backend is unknown or cannot be imported, saying why.
+    """
+    if name not in _REGISTRY:
+        raise ValueError(f'unknown backend {name!r}; registered: {", ".join(_REGISTRY)}')
+    factory = _REGISTRY[name]
+    if isinstance(factory, str):
+        module_name, _, attr = factory.partition(':')
+        try:
+            module = importlib.import_module(module_name)
+        except ImportError as error:
+            raise ValueError(f'backend {name!r} is not available: cannot import '
+                             f'{module_name} ({error})') from error
+        try:
+            factory = getattr(module, attr)
+        except AttributeError:
+            raise ValueError(f'backend {name!r}: {module_name} has no {attr}') from None
+    if not callable(factory):
+        raise ValueError(f'backend {name!r}: {factory!r} is not callable')
+    return factory
+
+
+def is_picklable_backend(name: str) -> bool:
+    """Whether worker processes can find backend `name` (it is registered by import path)."""
+    return isinstance(_REGISTRY.get(name), str)
+
+
+# ---------------------------------------------------------------------------------------------
+# The embedded backend: RobotAgents and a ForagingArena in this process.
+
+
+#: The core's mechanism names for a condition's mechanism.
+CORE_MECHANISMS = {'none': 'none', 'preference': 'preference_advice',
+                   'exchange': 'advice_exchange'}
+
+
+def make_agent(name: str, robot_type: str, mechanism: str, seed: int, n_states: int,
+               n_actions: int) -> Any:
+    """A novice `RobotAgent` with the project's learning parameters (config/learning.yaml)."""
+    from preference_advice_ros.core.agent import RobotAgent
+
+    if mechanism not in CORE_MECHANISMS:
+        raise ValueError(f'unknown advice mechanism {mechanism!r}; expected one of '
+                         f'{sorted(CORE_MECHANISMS)}')
+    return RobotAgent(name, robot_type, n_states, n_actions, CORE_MECHANISMS[mechanism],
+                      seed=seed)
+
+
+def make_arena(robot_types: Sequence[str], max_iterations: int) -> Any:
+    """A `ForagingArena` for the team with the project's arena config and the given cap."""
+    from preference_advice_ros.world.arena import ForagingArena
+    from preference_advice_ros.world.config import ArenaConfig
+
+    config = dataclasses.replace(ArenaConfig.from_yaml(), max_iterations=max_iterations)
+    return ForagingArena(list(robot_types), config)
+
+
+class EmbeddedTeam:
+    """The `Team` protocol over `RobotAgent`s in this process.
+
+    Experts are loaded from their checkpoints and frozen; every robot's advisers are the
+    agent objects themselves (advising only reads them).
+    """
+
+    def __init__(self, spec: TeamSpec, n_states: int, n_actions: int) -> None:
+        """Build the robots and load the experts of `spec`."""
+        by_name: dict[str, Any] = {}
+        for expert in spec.experts:
+            agent = make_agent(expert.name, expert.robot_type, 'none', expert.seed, n_states,
+                               n_actions)
+            agent.load(expert.path, check_name=False)  # trained as robot_0
+            agent.freeze()
+            by_name[expert.name] = agent
+        self.agents = [make_agent(r.name, r.robot_type, r.mechanism, r.seed, n_states,
+                                  n_actions) for r in spec.robots]
+        for robot, agent in zip(spec.robots, self.agents, strict=True):
+            by_name[robot.name] = agent
+        try:
+            self.advisers = [[by_name[a] for a in r.advisers] for r in spec.robots]
+        except KeyError as error:
+            raise ValueError(f'trial {spec.key}: adviser {error} is not on the team') from None
+        self.adviser_names = [r.advisers for r in spec.robots]
+        self.relevance_kept = [r.mechanism == 'preference' for r in spec.robots]
+        self._pairs = list(zip(self.agents, self.advisers, strict=True))
+
+    def begin_run(self, run: int) -> None:
+        """Start a run for every robot."""
+        for agent in self.agents:
+            agent.begin_run()
+
+    def learn(self, states: Sequence[int], rewards: Sequence[float],
+              done: Sequence[bool]) -> None:
+        """Learn phase, robot 0 first (each robot only touches itself)."""
+        for agent, state, reward, terminal in zip(self.agents, states, rewards, done,
+                                                  strict=True):
+            agent.learn(state, reward, terminal)
+
+    def act(self, states: Sequence[int], done: Sequence[bool]) -> list[int | None]:
+        """Act phase: advisers are only read."""
+        return [None if finished else agent.act(state, advisers)
+                for (agent, advisers), state, finished in zip(self._pairs, states, done,
+                                                               strict=True)]
+
+    def end_run(self, states: Sequence[int], rewards: Sequence[float],
+                done: Sequence[bool]) -> list[RobotRun]:
+        """Final learn, then each robot's statistics."""
+        self.learn(states, rewards, done)
+        out = []
+        for agent, names, keep in zip(self.agents, self.adviser_names, self.relevance_kept,
+                                      strict=True):
+            stats = agent.end_run()
+            # omega starts at 0 for an adviser not polled yet (notes: Preference Advice)
+            relevance = (tuple((n, float(stats.relevance.get(n, 0.0))) for n in names)
+                         if keep else ())
+            out.append(RobotRun(stats.steps, stats.requested_steps, stats.accepted_steps,
+                                stats.total_reward, relevance))
+        return out
+
+    def close(self) -> None:
+        """Nothing to release in one process."""
+
+
+def embedded_backend(spec: TeamSpec) -> tuple[Team, World]:
+    """The fast path: the team and the arena in this process."""
+    world = make_arena(spec.robot_types, spec.max_iterations)
+    try:
+        team = EmbeddedTeam(spec, world.n_states, world.n_actions)
+    except BaseException:
+        world.close()
+        raise
+    return team, world

@@ -1,0 +1,110 @@
+"""`preference-advice experiments`: run the paper's five experiments.
+
+    preference-advice experiments [--exp 1 2 3 4 5] [--trials N] [--runs N] [--seed S]
+                                  [--jobs J] [--out DIR] [--quick] [--backend embedded|ros]
+
+Results go to DIR (default results/, or results/quick with --quick): exp<N>/runs.csv,
+exp<N>/relevance.csv, exp<N>/fig*.png, report.md and manifest.json. A rerun with the same
+arguments keeps every completed trial and continues where it stopped. Ctrl-C stops the
+workers, keeps completed trials and exits with code 130.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from preference_advice_ros.experiments import backends
+from preference_advice_ros.experiments.settings import (
+    load_settings,
+    load_stats_settings,
+    quick_out,
+)
+from preference_advice_ros.experiments.suite import SuiteInterrupted, SuiteOptions, run_suite
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected an integer, got {text!r}') from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f'must be >= 1, got {value}')
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected an integer, got {text!r}') from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f'must be >= 0, got {value}')
+    return value
+
+
+def parser() -> argparse.ArgumentParser:
+    """The command's argument parser."""
+    p = argparse.ArgumentParser(
+        prog='preference-advice experiments',
+        description="Run the paper's experiments (sections 4.1-4.5) and write runs.csv, "
+                    'relevance.csv, figures 2-12 and report.md.')
+    p.add_argument('--exp', type=int, nargs='+', choices=(1, 2, 3, 4, 5), metavar='N',
+                   help='experiments to run (default: all five)')
+    p.add_argument('--trials', type=_positive, help='trials per condition (default 15)')
+    p.add_argument('--runs', type=_positive,
+                   help='runs per trial for every experiment (default: 200 with four robots, '
+                        '100 with one)')
+    p.add_argument('--seed', type=_seed, help='experiment seed (default in '
+                                              'config/experiments.yaml)')
+    p.add_argument('--jobs', type=_positive, default=None,
+                   help='worker processes running trials in parallel (default: the number '
+                        'of cores)')
+    p.add_argument('--out', type=Path, help='output folder (default results/, or '
+                                            'results/quick with --quick)')
+    p.add_argument('--quick', action='store_true',
+                   help='smoke-test preset: few trials, runs and iterations')
+    p.add_argument('--backend', default='embedded',
+                   help=f'where the team runs: {" | ".join(backends.backend_names())} '
+                        '(default embedded)')
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command; return its exit code (0 ok, 1 error, 2 usage, 130 interrupted)."""
+    args = parser().parse_args(list(sys.argv[1:] if argv is None else argv))
+    try:
+        settings = load_settings(quick=args.quick)
+        settings = settings.replace(trials=args.trials, seed=args.seed)
+        if args.runs is not None:
+            settings = settings.replace(runs_team=args.runs, runs_single=args.runs)
+        stats_settings = load_stats_settings()
+    except (ValueError, KeyError, OSError) as error:
+        print(f'preference-advice experiments: {error}', file=sys.stderr)
+        return 2
+    out = args.out if args.out is not None else Path(quick_out() if args.quick else 'results')
+    experiments = tuple(sorted(set(args.exp))) if args.exp else (1, 2, 3, 4, 5)
+    jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
+    options = SuiteOptions(settings, experiments, out, jobs, args.backend, stats_settings,
+                           progress=True, argv=['experiments', *(argv or sys.argv[1:])])
+    try:
+        result = run_suite(options)
+    except SuiteInterrupted as stop:
+        print(f'\ninterrupted: {stop.done} of {stop.total} jobs finished this time; every '
+              f'completed trial is kept in {out}. Rerun the same command to continue.',
+              file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:
+        print(f'\ninterrupted; completed trials are kept in {out}.', file=sys.stderr)
+        return 130
+    except (ValueError, FileNotFoundError) as error:
+        print(f'preference-advice experiments: {error}', file=sys.stderr)
+        return 1
+    print(f'{result.computed} job(s) computed, {result.kept} kept; '
+          f'{result.robot_steps:,} robot-steps in {result.seconds:.1f} s '
+          f'({result.steps_per_second:,.0f} robot-steps/s)')
+    print(f'report: {out / "report.md"}')
+    return 0

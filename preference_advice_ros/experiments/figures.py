@@ -1,0 +1,140 @@
+"""The paper's figures 2-12 as PNG files (matplotlib, Agg backend, no display needed).
+
+Every curve is the mean over trials with the paper's 10-run moving average (section 5); mean
+figures carry a shaded confidence band of that mean across trials; standard-deviation
+figures show the standard deviation across trials at each run, smoothed the same way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use('Agg')
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from preference_advice_ros.experiments import results, stats  # noqa: E402
+from preference_advice_ros.experiments.data import ConditionData  # noqa: E402
+from preference_advice_ros.experiments.settings import StatsSettings  # noqa: E402
+
+YLABELS = {
+    'iterations': 'Simulation time (iterations)',
+    'effort': 'Total effort (actions)',
+    'avg_reward': 'Average reward',
+    'advice_requested': 'Advice requested (% of steps)',
+    'advice_accepted': 'Advice accepted (% of steps)',
+}
+STD_YLABELS = {
+    'iterations': 'Standard deviation of simulation time (iterations)',
+    'effort': 'Standard deviation of total effort (actions)',
+}
+
+
+def _smooth(values: np.ndarray, settings: StatsSettings) -> np.ndarray:
+    return stats.moving_average(values, settings.moving_average, settings.moving_average_mode)
+
+
+def _finish(ax: plt.Axes, title: str, ylabel: str, settings: StatsSettings,
+            trials: int) -> None:
+    ax.set_xlabel('Run')
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc='best', fontsize=8)
+    ax.text(0.99, 0.01, f'{trials} trials, {settings.moving_average}-run moving average',
+            transform=ax.transAxes, ha='right', va='bottom', fontsize=7, color='0.4')
+
+
+def _save(fig: plt.Figure, path: Path) -> Path:
+    import io
+
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format='png', dpi=110, bbox_inches='tight')
+    plt.close(fig)
+    results.atomic_write_bytes(path, buffer.getvalue())
+    return path
+
+
+def _runs_axis(n: int) -> np.ndarray:
+    return np.arange(1, n + 1)
+
+
+def mean_figure(path: Path, title: str, conditions: Sequence[ConditionData], metric: str,
+                settings: StatsSettings, last_run: int | None = None,
+                labels: Sequence[str] | None = None) -> Path:
+    """Mean over trials (smoothed) with its shaded confidence band, one curve per condition.
+
+    Args:
+        path: The PNG to write.
+        title: The figure's title.
+        conditions: The curves, in legend order.
+        metric: A key of `ConditionData.metrics`.
+        settings: Smoothing and band level.
+        last_run: Show runs 1..last_run only (Fig. 12: the transient stage).
+        labels: Legend labels (default: each condition's label).
+    """
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    scale = 100.0 if metric.startswith('advice_') else 1.0
+    trials = 0
+    for k, data in enumerate(conditions):
+        smoothed = _smooth(data.metrics[metric], settings) * scale
+        if last_run is not None:
+            smoothed = smoothed[:, :last_run]
+        mean = smoothed.mean(axis=0)
+        low, high = stats.confidence_band(smoothed, settings.confidence)
+        x = _runs_axis(mean.size)
+        label = labels[k] if labels is not None else data.spec.label
+        (line,) = ax.plot(x, mean, label=label, linewidth=1.4)
+        ax.fill_between(x, low, high, color=line.get_color(), alpha=0.18, linewidth=0)
+        trials = max(trials, data.trials)
+    _finish(ax, title, YLABELS[metric], settings, trials)
+    ax.text(0.99, 0.06, f'shaded: {settings.confidence:.0%} confidence interval of the mean',
+            transform=ax.transAxes, ha='right', va='bottom', fontsize=7, color='0.4')
+    return _save(fig, path)
+
+
+def std_figure(path: Path, title: str, conditions: Sequence[ConditionData], metric: str,
+               settings: StatsSettings) -> Path:
+    """Standard deviation across trials at each run (smoothed), one curve per condition."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    trials = 0
+    for data in conditions:
+        curve = _smooth(stats.std_over_trials(data.metrics[metric]), settings)
+        ax.plot(_runs_axis(curve.size), curve, label=data.spec.label, linewidth=1.4)
+        trials = max(trials, data.trials)
+    _finish(ax, title, STD_YLABELS[metric], settings, trials)
+    return _save(fig, path)
+
+
+def advice_figure(path: Path, title: str, data: ConditionData,
+                  settings: StatsSettings) -> Path:
+    """Fig. 8: advice requested and accepted, % of steps, mean over trials with bands."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for metric, label in (('advice_requested', 'Requested'), ('advice_accepted', 'Accepted')):
+        smoothed = _smooth(data.metrics[metric], settings) * 100.0
+        mean = smoothed.mean(axis=0)
+        low, high = stats.confidence_band(smoothed, settings.confidence)
+        x = _runs_axis(mean.size)
+        (line,) = ax.plot(x, mean, label=label, linewidth=1.4)
+        ax.fill_between(x, low, high, color=line.get_color(), alpha=0.18, linewidth=0)
+    _finish(ax, title, 'Advice (% of steps)', settings, data.trials)
+    return _save(fig, path)
+
+
+def relevance_figure(path: Path, title: str, data: ConditionData, settings: StatsSettings,
+                     labels: dict[str, str]) -> Path:
+    """Figs. 9 and 10: each adviser's relevance omega (eq 22) at each run's end."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for adviser, values in data.relevance.items():
+        smoothed = _smooth(np.nan_to_num(values), settings)
+        mean = smoothed.mean(axis=0)
+        low, high = stats.confidence_band(smoothed, settings.confidence)
+        x = _runs_axis(mean.size)
+        (line,) = ax.plot(x, mean, label=labels.get(adviser, adviser), linewidth=1.4)
+        ax.fill_between(x, low, high, color=line.get_color(), alpha=0.18, linewidth=0)
+    _finish(ax, title, 'Relevance', settings, data.trials)
+    return _save(fig, path)

@@ -1,0 +1,111 @@
+"""After the jobs: each experiment's runs.csv, relevance.csv and figures, then report.md."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from preference_advice_ros.experiments import claims, figures, report, results
+from preference_advice_ros.experiments.data import ConditionData, load_condition
+
+if TYPE_CHECKING:
+    from preference_advice_ros.experiments.suite import Plan, SuiteOptions
+
+#: Figure file -> (kind, metric) for the experiments with the same layout (1 and 2).
+_TEAM_FIGURES = (('a', 'mean', 'iterations'), ('b', 'mean', 'effort'))
+
+
+def _expert_labels(data: ConditionData, by: str) -> dict[str, str]:
+    labels = {}
+    for name in data.relevance:
+        _, robot_type, runs = name.split('_')
+        labels[name] = f'{runs} runs' if by == 'runs' else robot_type
+    return labels
+
+
+def draw_figures(number: int, out: Path, c: dict[str, ConditionData],
+                 options: SuiteOptions) -> list[Path]:
+    """Draw the paper's figures of experiment `number` into DIR/exp<N>/."""
+    s = options.stats
+    folder = out / f'exp{number}'
+    files: list[Path] = []
+    if number in (1, 2):
+        conds = [d for name, d in c.items() if name in ('no_advice', 'preference_advice',
+                                                          'advice_exchange')]
+        first = 2 if number == 1 else 5
+        what = ('four S-NR robots' if number == 1 else
+                'four heterogeneous robots (S-NR, F-NR, S-R, F-R)')
+        for suffix, _, metric in _TEAM_FIGURES:
+            files.append(figures.mean_figure(
+                folder / f'fig{first}{suffix}.png',
+                f'Fig. {first}{suffix}: {figures.YLABELS[metric].split(" (")[0].lower()}, '
+                f'{what}', conds, metric, s))
+            files.append(figures.std_figure(
+                folder / f'fig{first + 1}{suffix}.png',
+                f'Fig. {first + 1}{suffix}: standard deviation of '
+                f'{figures.YLABELS[metric].split(" (")[0].lower()}, experiment {number}',
+                conds, metric, s))
+        files.append(figures.mean_figure(
+            folder / f'fig{first + 2}.png',
+            f'Fig. {first + 2}: average reward, {what}', conds, 'avg_reward', s))
+    elif number == 3:
+        pa = c['preference_advice']
+        files.append(figures.advice_figure(
+            folder / 'fig8.png', 'Fig. 8: advice requested and used, experiment 3', pa, s))
+        files.append(figures.relevance_figure(
+            folder / 'fig9.png', 'Fig. 9: relevance of advisers of varying skill', pa, s,
+            _expert_labels(pa, 'runs')))
+    elif number == 4:
+        pa = c['preference_advice']
+        files.append(figures.relevance_figure(
+            folder / 'fig10.png', 'Fig. 10: relevance of advisers of varying capabilities',
+            pa, s, _expert_labels(pa, 'type')))
+        curves = [d for d in (c.get('skill'), pa, c['no_advice']) if d is not None]
+        files.append(figures.mean_figure(
+            folder / 'fig11.png', 'Fig. 11: simulation time, one S-NR robot', curves,
+            'iterations', s))
+    elif number == 5:
+        order = [n for n in c if n.startswith('peers_expert_')] + ['peers_only', 'no_advice']
+        conds = [c[n] for n in order]
+        last = min(s.transient_runs, conds[0].runs)
+        files.append(figures.mean_figure(
+            folder / 'fig12.png', 'Fig. 12: simulation time, four S-NR robots with a '
+            f'supplementary expert (runs 1-{last})', conds, 'iterations', s, last_run=last))
+    return files
+
+
+def write_outputs(options: SuiteOptions, plan: Plan) -> list[Path]:
+    """Write every selected experiment's files and report.md; return the paths."""
+    out = options.out
+    trials = options.settings.trials
+    files: list[Path] = []
+    sections = []
+    for number in options.experiments:
+        spec = plan.experiments[number]
+        c = {cond.name: load_condition(plan.experiments, plan.trial_jobs, number, cond.name,
+                                       trials) for cond in spec.conditions}
+        runs_rows: list[tuple[object, ...]] = []
+        relevance_rows: list[tuple[object, ...]] = []
+        for name, data in c.items():
+            for trial, records in enumerate(data.records):
+                runs_rows += results.runs_rows(name, trial, records)
+                relevance_rows += results.relevance_rows(name, trial, records)
+        folder = out / f'exp{number}'
+        results.atomic_write_text(folder / 'runs.csv',
+                                  results.csv_text(results.RUNS_COLUMNS, runs_rows))
+        results.atomic_write_text(folder / 'relevance.csv',
+                                  results.csv_text(results.RELEVANCE_COLUMNS, relevance_rows))
+        files += [folder / 'runs.csv', folder / 'relevance.csv']
+        if number == 4:  # Fig. 11 also shows exp 3's advisers of varying skill
+            skill = load_condition(plan.experiments, plan.trial_jobs, 3, 'preference_advice',
+                                   trials)
+            skill.spec = plan.experiments[3].condition('preference_advice')
+            c['skill'] = skill
+        figs = draw_figures(number, out, c, options)
+        files += figs
+        checked = claims.check_experiment(number, c, options.stats)
+        sections.append(report.Section(spec, c, figs, checked))
+    report_path = out / 'report.md'
+    results.atomic_write_text(report_path, report.render(options, sections))
+    files.append(report_path)
+    return files

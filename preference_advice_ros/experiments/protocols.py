@@ -1,0 +1,180 @@
+"""The two protocols the runner drives, and the plain records it gets back.
+
+The runner (`loop.run_trial`) only ever talks to a `Team` and a `World`. The embedded backend
+implements them with `RobotAgent`s and a `ForagingArena` in one process; the ROS backend
+(issue 6) implements them over services (`begin_run`, `learn`, `choose_action`, `end_run` of
+every robot node; `reset`, `step` of the world node). Both are driven by the same loop, so with
+the same seed they give the same rows, bit for bit.
+
+One iteration (docs/design.md, "Lockstep iteration"):
+
+    team.learn(states, rewards, done)     # every robot learns from its last transition
+    actions = team.act(states, done)      # every active robot chooses; advisers only read
+    result = world.step(actions)          # applied in robot order 0, 1, ...
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+
+@runtime_checkable
+class StepOutcome(Protocol):
+    """What `World.step` returns (the arena's StepResult has these attributes)."""
+
+    states: Sequence[int]
+    rewards: Sequence[float]
+    done: Sequence[bool]
+    finished: bool
+    truncated: bool
+    iteration: int
+
+
+@runtime_checkable
+class WorldMetrics(Protocol):
+    """What `World.metrics` returns at a run's end (the arena's RunMetrics)."""
+
+    iterations: int
+    effort: Sequence[int]
+    reward: Sequence[float]
+
+
+@runtime_checkable
+class World(Protocol):
+    """The arena: one run at a time, one step per iteration, the cap enforced here."""
+
+    def reset(self, seed: int) -> Sequence[int]:
+        """Place everything from `seed` and return each robot's initial state."""
+        ...
+
+    def step(self, actions: Sequence[int | None]) -> StepOutcome:
+        """Apply one action per robot (None for done robots), in robot order."""
+        ...
+
+    def metrics(self) -> WorldMetrics:
+        """Iterations, effort per robot and reward per robot of the current run."""
+        ...
+
+    def close(self) -> None:
+        """Release the world (physics client, services)."""
+        ...
+
+
+@dataclass(frozen=True, slots=True)
+class RobotRun:
+    """One robot's statistics for one run (core RunStats, or an EndRun response over ROS).
+
+    Attributes:
+        steps: Actions the robot took in the run.
+        requested_steps: Steps at which at least one adviser was polled.
+        accepted_steps: Steps at which at least one advice was accepted.
+        total_reward: Reward the robot collected in the run.
+        relevance: (adviser name, omega at the run's end) for every adviser, in the
+            condition's adviser order; empty unless the robot uses Preference Advice.
+    """
+
+    steps: int
+    requested_steps: int
+    accepted_steps: int
+    total_reward: float
+    relevance: tuple[tuple[str, float], ...] = ()
+
+
+@runtime_checkable
+class Team(Protocol):
+    """The robots of one condition (advisers included), driven in lockstep."""
+
+    def begin_run(self, run: int) -> None:
+        """Tell every robot that run `run` (from 0) starts."""
+        ...
+
+    def learn(self, states: Sequence[int], rewards: Sequence[float],
+              done: Sequence[bool]) -> None:
+        """Learn phase, robot 0 first.
+
+        Every robot with a pending transition learns from it (terminal where `done`), then
+        every robot that is not done counts a visit of its state.
+        """
+        ...
+
+    def act(self, states: Sequence[int], done: Sequence[bool]) -> list[int | None]:
+        """Act phase: every robot that is not done chooses its action (None where done)."""
+        ...
+
+    def end_run(self, states: Sequence[int], rewards: Sequence[float],
+                done: Sequence[bool]) -> list[RobotRun]:
+        """Close the run: a final learn, then each robot's statistics in robot order.
+
+        The final learn is terminal where `done` and bootstraps where the run was truncated.
+        """
+        ...
+
+    def close(self) -> None:
+        """Release the team (processes, services)."""
+        ...
+
+
+@dataclass(frozen=True, slots=True)
+class RobotSpec:
+    """One robot of a team as the backend builds it.
+
+    Attributes:
+        name: robot_<i>.
+        robot_type: One of the paper's types.
+        mechanism: 'none', 'preference' or 'exchange'.
+        seed: The robot's own seed (its rng: exploration, advice decisions, tie breaks).
+        advisers: Names of its advisers, peers first (robot order) then experts.
+    """
+
+    name: str
+    robot_type: str
+    mechanism: str
+    seed: int
+    advisers: tuple[str, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class ExpertRef:
+    """A frozen virtual expert the backend loads from the cache.
+
+    Attributes:
+        name: Its adviser name, for example expert_S-NR_100.
+        robot_type: Its robot type.
+        runs: Runs of training alone without advice.
+        path: The checkpoint written by `RobotAgent.save` after those runs.
+        seed: The seed its agent was trained with (its rng is never drawn while frozen).
+    """
+
+    name: str
+    robot_type: str
+    runs: int
+    path: str
+    seed: int
+
+
+@dataclass(frozen=True, slots=True)
+class TeamSpec:
+    """Everything a backend needs to build one trial's team and world.
+
+    Attributes:
+        key: (experiment, condition, trial) naming the trial, e.g. for ROS namespaces.
+        robots: The robots in robot order (they act in the world).
+        experts: Virtual experts available as advisers (they do not act).
+        max_iterations: The world's iteration cap.
+    """
+
+    key: tuple[int, str, int]
+    robots: tuple[RobotSpec, ...]
+    experts: tuple[ExpertRef, ...]
+    max_iterations: int
+
+    @property
+    def robot_types(self) -> tuple[str, ...]:
+        """The team's robot types in robot order (the world's robots)."""
+        return tuple(r.robot_type for r in self.robots)
+
+
+#: A backend builds a trial's team and world from its spec; the caller closes both.
+BackendFactory = Callable[[TeamSpec], tuple[Team, World]]

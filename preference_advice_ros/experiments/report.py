@@ -1,0 +1,146 @@
+"""DIR/report.md: per experiment the figures, a table per stage, and the paper's claims."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from preference_advice_ros.experiments import stats
+from preference_advice_ros.experiments.claims import ClaimResult
+from preference_advice_ros.experiments.data import ConditionData
+from preference_advice_ros.experiments.specs import ExperimentSpec
+
+if TYPE_CHECKING:
+    from preference_advice_ros.experiments.suite import SuiteOptions
+
+
+@dataclass
+class Section:
+    """One experiment's part of the report."""
+
+    spec: ExperimentSpec
+    conditions: dict[str, ConditionData]
+    figures: list[Path]
+    claims: list[ClaimResult]
+
+
+def _cell(values: np.ndarray) -> str:
+    if values.size == 0:
+        return 'n/a'
+    std = values.std(ddof=1) if values.size > 1 else 0.0
+    return f'{values.mean():.1f} ± {std:.1f}'
+
+
+def stage_table(section: Section, options: SuiteOptions) -> list[str]:
+    """Mean ± std across trials of each trial's mean over runs 1-50 and the last 50 runs."""
+    s = options.stats
+    lines = []
+    own = [d for name, d in section.conditions.items() if name != 'skill']
+    runs = min(d.runs for d in own)
+    transient = stats.window(runs, s.transient_runs, 'transient')
+    final = stats.window(runs, s.final_runs, 'final')
+    t_name, f_name = stats.describe_window(transient), stats.describe_window(final)
+    lines.append(f'| condition | iterations, {t_name} | iterations, {f_name} | '
+                 f'effort, {t_name} | effort, {f_name} | advice requested, {t_name} | '
+                 f'advice requested, {f_name} |')
+    lines.append('|---|---:|---:|---:|---:|---:|---:|')
+    for name, data in section.conditions.items():
+        if name == 'skill':
+            continue
+        cells = []
+        for metric in ('iterations', 'effort'):
+            for span in (transient, final):
+                cells.append(_cell(stats.window_means(data.metrics[metric], span)))
+        for span in (transient, final):
+            if 'advice_requested' in data.metrics:
+                values = stats.window_means(data.metrics['advice_requested'], span) * 100
+                cells.append(_cell(values) + ' %')
+            else:
+                cells.append('—')
+        shared = f' (= exp {data.spec.source[0]} {data.spec.source[1]})' \
+            if data.spec.source else ''
+        lines.append(f'| {data.spec.label} `{name}`{shared} | ' + ' | '.join(cells) + ' |')
+    lines.append('')
+    lines.append("Each cell: mean ± standard deviation across trials of the trial's mean over "
+                 'those runs.')
+    return lines
+
+
+def _escape(text: str) -> str:
+    return text.replace('|', '\\|')
+
+
+def render(options: SuiteOptions, sections: list[Section]) -> str:
+    """The whole report as Markdown (figure links relative to DIR)."""
+    settings = options.settings
+    all_claims = [c for s in sections for c in s.claims]
+    held = sum(c.holds for c in all_claims)
+    lines = [
+        "# Preference Advice: the paper's experiments reproduced",
+        '',
+        f'Generated {_dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")} by '
+        f'`preference-advice experiments` (backend `{options.backend}`); arguments, seeds, '
+        'versions and wall time are in [manifest.json](manifest.json).',
+        '',
+        f'- Trials per condition: {settings.trials}; runs: {settings.runs_team} (four robots), '
+        f'{settings.runs_single} (one robot); iteration cap: {settings.max_iterations}; '
+        f'experts trained for {", ".join(map(str, settings.expert_runs))} runs '
+        f'({"one set per trial" if settings.experts_per == "trial" else "one set per seed"}); '
+        f'experiment seed {settings.seed}.',
+        f'- Curves: mean over trials with a {options.stats.moving_average}-run '
+        f'{options.stats.moving_average_mode} moving average, shaded '
+        f'{options.stats.confidence:.0%} confidence band of the mean; standard deviation '
+        'figures: across trials at each run, smoothed the same way.',
+        f'- Claims: tested across trials at alpha = {options.stats.alpha} '
+        '(Mann-Whitney U between conditions, Wilcoxon signed-rank for paired values; see '
+        '`preference_advice_ros/experiments/claims.py`). "No difference" claims hold when no '
+        'significant difference is found, which is weaker evidence than a significant one.',
+        f'- **{held} of {len(all_claims)} claims hold.**',
+        '',
+    ]
+    if settings.trials < 5:
+        lines += [f'> With {settings.trials} trials these tests have little power: this is a '
+                  'smoke test, not a result.', '']
+    for section in sections:
+        spec = section.spec
+        lines += [f'## Experiment {spec.number}: {spec.title}', '']
+        for data in section.conditions.values():
+            if data is section.conditions.get('skill'):
+                continue
+            c = data.spec
+            advisers = []
+            if c.peers_advise:
+                advisers.append('its teammates')
+            if c.experts:
+                advisers.append('frozen experts ' + ', '.join(e.name for e in c.experts))
+            lines.append(f'- `{c.name}` ({c.label}): robots {" ".join(c.robot_types)}, '
+                         f'mechanism {c.mechanism}, advisers: '
+                         f'{" and ".join(advisers) if advisers else "none"}; {c.runs} runs '
+                         f'x {data.trials} trials.')
+        lines.append('')
+        for path in section.figures:
+            rel = os.path.relpath(path, options.out)
+            lines += [f'![{path.stem}]({rel})', '']
+        lines += stage_table(section, options)
+        lines += ['', "| claim | figure | paper's claim | verdict | evidence |",
+                  '|---|---|---|---|---|']
+        for claim in section.claims:
+            verdict = f'**{claim.verdict}**'
+            lines.append(f'| {claim.key} | {claim.figure} | {_escape(claim.statement)} | '
+                         f'{verdict} | {_escape(claim.evidence)} |')
+        lines.append('')
+    differ = [c for c in all_claims if not c.holds]
+    lines += ['## Where we differ from the paper', '']
+    if differ:
+        for claim in differ:
+            lines.append(f'- {claim.key} ({claim.figure}): {claim.statement} — '
+                         f'{claim.verdict}. {claim.evidence}')
+    else:
+        lines.append('Every claim checked holds.')
+    lines.append('')
+    return '\n'.join(lines)

@@ -1,0 +1,447 @@
+"""The suite: which jobs to run, running them across cores, then the result files.
+
+`run_suite` plans the jobs of the selected experiments (expert trainings first, then the
+trials of every computed condition), skips every job whose result is already on disk with a
+matching fingerprint, runs the rest in a process pool (or in this process with one job), and
+finally writes runs.csv / relevance.csv / figures of every experiment, report.md and
+manifest.json. Each trial's result depends only on its seed, never on the number of workers
+or the order in which trials finish.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import multiprocessing
+import os
+import platform
+import queue as queue_module
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from preference_advice_ros.config import config_dir
+from preference_advice_ros.experiments import backends, jobs, results
+from preference_advice_ros.experiments.loop import trial_seed
+from preference_advice_ros.experiments.settings import Settings, StatsSettings
+from preference_advice_ros.experiments.specs import (
+    ConditionSpec,
+    ExperimentSpec,
+    build_experiments,
+    figure_sources,
+    resolve,
+)
+
+#: Config files whose contents change results (a kept trial is reused only if they match).
+RESULT_CONFIGS = ('learning.yaml', 'arena.yaml')
+
+
+class SuiteInterrupted(Exception):
+    """Ctrl-C (or SIGTERM) stopped the suite; completed jobs are kept on disk."""
+
+    def __init__(self, done: int, total: int) -> None:
+        """Record how many of the planned jobs had completed."""
+        super().__init__(f'interrupted after {done} of {total} jobs')
+        self.done = done
+        self.total = total
+
+
+@dataclass
+class SuiteOptions:
+    """What `run_suite` does.
+
+    Attributes:
+        settings: Seeds, trials, runs, cap, expert levels.
+        experiments: The experiments to run and write (1..5).
+        out: The output folder DIR.
+        jobs: Worker processes (1 = in this process).
+        backend: The backend's name ('embedded', 'ros', or a registered one).
+        stats: Smoothing and test settings for figures and report.
+        progress: Show a progress bar (tqdm, on stderr).
+        outputs: Write runs.csv, figures, report.md and manifest.json after the jobs.
+        argv: The command line, recorded in the manifest.
+    """
+
+    settings: Settings
+    experiments: tuple[int, ...]
+    out: Path
+    jobs: int = 1
+    backend: str = 'embedded'
+    stats: StatsSettings = field(default_factory=StatsSettings)
+    progress: bool = False
+    outputs: bool = True
+    argv: Sequence[str] = ()
+
+
+@dataclass
+class SuiteResult:
+    """What a finished suite did.
+
+    Attributes:
+        computed: Jobs run now.
+        kept: Jobs whose results were already on disk.
+        robot_steps: Robot-steps of the jobs run now.
+        seconds: Wall time of this invocation.
+        files: Result files written.
+    """
+
+    computed: int
+    kept: int
+    robot_steps: int
+    seconds: float
+    files: list[Path]
+
+    @property
+    def steps_per_second(self) -> float:
+        """Robot-steps per second sustained by the jobs run now."""
+        return self.robot_steps / self.seconds if self.seconds > 0 else 0.0
+
+
+def config_digest() -> str:
+    """SHA-256 over the config files that change results."""
+    digest = hashlib.sha256()
+    for name in RESULT_CONFIGS:
+        path = config_dir() / name
+        digest.update(name.encode())
+        digest.update(path.read_bytes() if path.is_file() else b'<missing>')
+    return digest.hexdigest()
+
+
+def package_version() -> str:
+    """The installed version of preference_advice_ros (or 'unknown')."""
+    try:
+        return metadata.version('preference_advice_ros')
+    except metadata.PackageNotFoundError:
+        return 'unknown'
+
+
+@dataclass
+class Plan:
+    """The jobs of a suite and the condition each experiment's rows come from."""
+
+    experiments: dict[int, ExperimentSpec]
+    expert_jobs: dict[tuple[str, int | None], jobs.ExpertJob]
+    trial_jobs: dict[tuple[int, str, int], jobs.TrialJob]
+    needs: dict[int, set[tuple[str, int | None]]]
+
+
+def plan(options: SuiteOptions) -> Plan:
+    """Plan every job the selected experiments need.
+
+    Raises:
+        ValueError: On an unknown experiment number.
+    """
+    settings = options.settings
+    specs = build_experiments(settings)
+    for number in options.experiments:
+        if number not in specs:
+            raise ValueError(f'unknown experiment {number}; the paper has experiments 1-5')
+    digest = config_digest()
+    version = package_version()
+    computed: dict[tuple[int, str], ConditionSpec] = {}
+    for number in options.experiments:
+        wanted = [(number, c.name) for c in specs[number].conditions]
+        wanted += list(figure_sources(number))
+        for exp, name in wanted:
+            src_exp, condition = resolve(specs, exp, name)
+            computed[(src_exp, condition.name)] = condition
+
+    # Snapshot levels per type over all five experiments, so a training does not depend on
+    # which experiments were selected this time.
+    levels: dict[str, set[int]] = {}
+    for spec in specs.values():
+        for condition in spec.conditions:
+            for expert in condition.experts:
+                levels.setdefault(expert.robot_type, set()).add(expert.runs)
+
+    ident = 0
+    expert_jobs: dict[tuple[str, int | None], jobs.ExpertJob] = {}
+    trial_jobs: dict[tuple[int, str, int], jobs.TrialJob] = {}
+    needs: dict[int, set[tuple[str, int | None]]] = {}
+    for (exp, name), condition in computed.items():
+        for trial in range(settings.trials):
+            refs = []
+            deps = set()
+            for expert in condition.experts:
+                which = trial if settings.experts_per == 'trial' else None
+                key = (expert.robot_type, which)
+                if key not in expert_jobs:
+                    seed = jobs.expert_seed(settings.seed, expert.robot_type, which)
+                    snapshots = tuple(sorted(levels[expert.robot_type]))
+                    expert_jobs[key] = jobs.ExpertJob(
+                        ident, expert.robot_type, which, seed, snapshots,
+                        settings.max_iterations,
+                        str(jobs.expert_directory(options.out, expert.robot_type, which)),
+                        {'robot_type': expert.robot_type, 'seed': seed,
+                         'snapshots': list(snapshots), 'max_iterations': settings.max_iterations,
+                         'config': digest, 'version': version})
+                    ident += 1
+                refs.append(jobs.expert_ref(expert_jobs[key], expert))
+                deps.add(key)
+            seed = trial_seed(settings.seed, exp, name, trial)
+            fingerprint = {
+                'exp': exp, 'condition': name, 'trial': trial, 'seed': settings.seed,
+                'trial_seed': seed, 'runs': condition.runs,
+                'max_iterations': settings.max_iterations,
+                'robot_types': list(condition.robot_types), 'mechanism': condition.mechanism,
+                'peers_advise': condition.peers_advise,
+                'experts': [[r.name, r.seed, r.runs] for r in refs],
+                'config': digest, 'version': version,
+            }
+            trial_jobs[(exp, name, trial)] = jobs.TrialJob(
+                ident, exp, condition, trial, seed, settings.max_iterations, tuple(refs),
+                str(results.trial_path(options.out, exp, name, trial)), fingerprint,
+                options.backend)
+            needs[ident] = deps
+            ident += 1
+    return Plan(specs, expert_jobs, trial_jobs, needs)
+
+
+# ---------------------------------------------------------------------------------------------
+# Running jobs.
+
+_QUEUE: Any = None
+
+
+def _init_worker(progress_queue: Any) -> None:
+    # Ctrl-C reaches the whole process group: only the parent handles it, workers are
+    # stopped by it (no KeyboardInterrupt traceback from every worker).
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    global _QUEUE
+    _QUEUE = progress_queue
+
+
+def _worker_progress(ident: int, run: int, runs: int, iterations: int, steps: int) -> None:
+    _QUEUE.put((ident, run, runs, iterations, steps))
+
+
+def _worker_execute(job: jobs.ExpertJob | jobs.TrialJob) -> tuple[int, dict[str, Any]]:
+    return job.ident, jobs.execute(job, _worker_progress)
+
+
+class _Progress:
+    """The progress bar: runs done of all planned runs, the current trial and run, it/s."""
+
+    def __init__(self, total_runs: int, enabled: bool) -> None:
+        self.bar = None
+        self.start = time.perf_counter()
+        self.iterations = 0
+        self.steps = 0
+        self.labels: dict[int, str] = {}
+        if enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total_runs, unit='run', dynamic_ncols=True, smoothing=0.05,
+                            file=sys.stderr)
+
+    def update(self, ident: int, run: int, runs: int, iterations: int, steps: int) -> None:
+        self.iterations += iterations
+        self.steps += steps
+        if self.bar is None:
+            return
+        elapsed = max(time.perf_counter() - self.start, 1e-9)
+        self.bar.set_description(f'{self.labels.get(ident, "?")} run {run + 1}/{runs}',
+                                 refresh=False)
+        self.bar.set_postfix_str(f'{self.iterations / elapsed:,.0f} it/s, '
+                                 f'{self.steps / elapsed:,.0f} robot-steps/s', refresh=False)
+        self.bar.update(1)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _run_jobs(todo: list[jobs.ExpertJob | jobs.TrialJob], needs: dict[int, set[int]],
+              n_jobs: int, progress: _Progress) -> int:
+    """Run `todo` (dependencies first) and return the robot-steps computed.
+
+    Raises:
+        SuiteInterrupted: On Ctrl-C; finished jobs are on disk, running ones are stopped.
+    """
+    total = len(todo)
+    if n_jobs <= 1 or total <= 1:
+        done = 0
+        steps = 0
+        try:
+            for job in todo:
+                steps += jobs.execute(job, progress.update)['robot_steps']
+                done += 1
+        except KeyboardInterrupt:
+            raise SuiteInterrupted(done, total) from None
+        return steps
+
+    context = multiprocessing.get_context('spawn')
+    progress_queue = context.Queue()
+    pool = context.Pool(min(n_jobs, total), _init_worker, (progress_queue,))
+    waiting = list(todo)
+    finished: set[int] = set()
+    running: dict[int, Any] = {}
+    steps = 0
+
+    def submit_ready() -> None:
+        for job in list(waiting):
+            if needs.get(job.ident, set()) <= finished:
+                waiting.remove(job)
+                running[job.ident] = pool.apply_async(_worker_execute, (job,))
+
+    try:
+        submit_ready()
+        while running:
+            try:
+                while True:
+                    progress.update(*progress_queue.get(timeout=0.1))
+            except queue_module.Empty:
+                pass
+            for ident, handle in list(running.items()):
+                if handle.ready():
+                    _, summary = handle.get()  # re-raises a worker's error
+                    steps += summary['robot_steps']
+                    finished.add(ident)
+                    del running[ident]
+            if waiting:
+                submit_ready()
+        try:  # the last runs' messages
+            while True:
+                progress.update(*progress_queue.get_nowait())
+        except queue_module.Empty:
+            pass
+        pool.close()
+        pool.join()
+    except KeyboardInterrupt:
+        pool.terminate()
+        pool.join()
+        raise SuiteInterrupted(len(finished), total) from None
+    except BaseException:
+        pool.terminate()
+        pool.join()
+        raise
+    finally:
+        progress_queue.close()
+    return steps
+
+
+def run_suite(options: SuiteOptions,
+              on_message: Callable[[str], None] | None = None) -> SuiteResult:
+    """Run (or continue) the selected experiments and write their results.
+
+    Args:
+        options: What to run.
+        on_message: Receives one-line status messages (default: print to stderr).
+
+    Raises:
+        SuiteInterrupted: On Ctrl-C, after stopping the workers.
+        ValueError: On bad options.
+    """
+    say = on_message or (lambda text: print(text, file=sys.stderr))
+    start = time.perf_counter()
+    if options.jobs < 1:
+        raise ValueError(f'--jobs must be >= 1, got {options.jobs}')
+    backends.get_backend(options.backend)  # fail early, naming the problem
+    if options.jobs > 1 and not backends.is_picklable_backend(options.backend):
+        raise ValueError(f'backend {options.backend!r} is registered as a callable, which '
+                         'worker processes cannot find; register it by import path '
+                         "('module:function') or use --jobs 1")
+    options.out.mkdir(parents=True, exist_ok=True)
+    the_plan = plan(options)
+
+    todo: list[jobs.ExpertJob | jobs.TrialJob] = []
+    kept = 0
+    expert_ident = {}
+    for key, job in the_plan.expert_jobs.items():
+        expert_ident[key] = job.ident
+        if jobs.expert_cached(job):
+            kept += 1
+        else:
+            todo.append(job)
+    trials = sorted(the_plan.trial_jobs.values(), key=lambda j: (-j.cost(), j.ident))
+    for job in trials:
+        if results.read_trial(Path(job.path), job.fingerprint) is not None:
+            kept += 1
+        else:
+            todo.append(job)
+    needs = {ident: {expert_ident[k] for k in deps if expert_ident[k] in
+                     {j.ident for j in todo}} for ident, deps in the_plan.needs.items()}
+    total_runs = sum(job.runs for job in todo)
+    if kept:
+        say(f'{kept} job(s) already complete in {options.out}, {len(todo)} to run')
+    progress = _Progress(total_runs, options.progress)
+    for job in todo:
+        progress.labels[job.ident] = job.label()
+    try:
+        steps = _run_jobs(todo, needs, options.jobs, progress)
+    finally:
+        progress.close()
+    compute_seconds = time.perf_counter() - start
+
+    files: list[Path] = []
+    if options.outputs:
+        from preference_advice_ros.experiments import outputs
+
+        files = outputs.write_outputs(options, the_plan)
+        seconds = time.perf_counter() - start
+        manifest = manifest_data(options, the_plan, len(todo), kept, steps, compute_seconds,
+                                 seconds)
+        manifest_path = options.out / 'manifest.json'
+        results.atomic_write_json(manifest_path, manifest)
+        files.append(manifest_path)
+    seconds = time.perf_counter() - start
+    return SuiteResult(len(todo), kept, steps, seconds, files)
+
+
+def _git_commit() -> dict[str, Any]:
+    root = Path(__file__).resolve().parents[2]
+    try:
+        commit = subprocess.run(['git', 'rev-parse', 'HEAD'], cwd=root, capture_output=True,
+                                text=True, timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(['git', 'status', '--porcelain', '--untracked-files=no'],
+                               cwd=root, capture_output=True, text=True, timeout=10,
+                               check=True).stdout.strip() != ''
+        return {'commit': commit, 'dirty': dirty}
+    except (OSError, subprocess.SubprocessError):
+        return {'commit': None, 'dirty': None}
+
+
+def _versions() -> dict[str, str]:
+    out = {'python': platform.python_version(), 'preference_advice_ros': package_version()}
+    for name in ('numpy', 'scipy', 'matplotlib', 'pybullet', 'tqdm', 'PyYAML'):
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = 'not installed'
+    return out
+
+
+def manifest_data(options: SuiteOptions, the_plan: Plan, computed: int, kept: int,
+                  steps: int, compute_seconds: float, seconds: float) -> dict[str, Any]:
+    """manifest.json: arguments, seeds, versions, git commit, wall time, throughput."""
+    return {
+        'argv': list(options.argv),
+        'experiments': list(options.experiments),
+        'settings': options.settings.as_dict(),
+        'statistics': {k: getattr(options.stats, k) for k in options.stats.__slots__},
+        'backend': options.backend,
+        'jobs': options.jobs,
+        'seeds': {
+            'experiment_seed': options.settings.seed,
+            'trials': {f'exp{e}/{c}/{t}': j.seed
+                       for (e, c, t), j in sorted(the_plan.trial_jobs.items())},
+            'experts': {f'{k[0]}/{"shared" if k[1] is None else k[1]}': j.seed
+                        for k, j in sorted(the_plan.expert_jobs.items(),
+                                           key=lambda kv: (kv[0][0], kv[0][1] or -1))},
+        },
+        'config_sha256': config_digest(),
+        'versions': _versions(),
+        'git': _git_commit(),
+        'host': {'cpus': os.cpu_count(), 'platform': platform.platform()},
+        'jobs_computed': computed,
+        'jobs_kept': kept,
+        'robot_steps_computed': steps,
+        'compute_seconds': compute_seconds,
+        'wall_seconds': seconds,
+        'robot_steps_per_second': steps / compute_seconds if compute_seconds > 0 else 0.0,
+    }
