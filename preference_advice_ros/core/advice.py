@@ -22,7 +22,7 @@ import numpy as np
 
 from preference_advice_ros.core.interfaces import Advice, Adviser, ExchangeAdviser, ExchangeStats
 from preference_advice_ros.core.params import AdviceExchangeParams, PreferenceAdviceParams
-from preference_advice_ros.core.preference import fast_advised, fast_preferences, fast_similarity
+from preference_advice_ros.core.preference import fast_functions
 
 ACCEPT, SKIP, CEASE = 0, 1, 2
 META_ACTIONS = ('accept', 'skip', 'cease')
@@ -179,6 +179,7 @@ class PreferenceAdvice(_Counters):
         self._gamma = p.gamma_a
         self._strict = p.strict_confidence
         self._clip = p.clip_similarity
+        _, self._preferences, self._advised, self._similarity = fast_functions(n_actions)
         self.begin_run()
 
     # --- the meta-MDP ------------------------------------------------------------------
@@ -200,12 +201,16 @@ class PreferenceAdvice(_Counters):
         i = 3 * s_a
         q = self.meta_q
         q0, q1, q2 = q[i], q[i + 1], q[i + 2]
-        best = q0 if q0 >= q1 else q1
-        if q2 > best:
-            best = q2
+        if q0 > q1:
+            if q0 > q2:
+                return 0
+        elif q1 > q0:
+            if q1 > q2:
+                return 1
+        if q2 > q0 and q2 > q1:
+            return 2
+        best = max(q0, q1, q2)  # a tie for the maximum: break it at random
         ties = [a for a, x in ((0, q0), (1, q1), (2, q2)) if x == best]
-        if len(ties) == 1:
-            return ties[0]
         return ties[int(rng.random() * len(ties))]
 
     def _learn(self, s_a: int, a_a: int, reward: float, s_next: int) -> None:
@@ -249,8 +254,15 @@ class PreferenceAdvice(_Counters):
             stats: Unused (the common signature).
         """
         v = visits if visits >= 1 else 1
-        k_cur, psi_cur = fast_preferences(list(probs))
-        s_a = self.meta_state(psi_cur, True, v)  # optimistic first decision
+        k_cur, psi_cur = self._preferences(probs)
+        pb, eb = self._pb, self._eb
+        exp_bin = int(eb / v)
+        if exp_bin >= eb:
+            exp_bin = eb - 1
+        psi_bin = int(psi_cur * pb)
+        if psi_bin >= pb:
+            psi_bin = pb - 1
+        s_a = (psi_bin * 2 + 1) * eb + exp_bin  # optimistic first decision: psi_m > psi_o
         if self._choose(s_a, rng) == CEASE:
             self._learn(s_a, CEASE, (1.0 + psi_cur) ** 2, s_a)
             return Decision(probs)
@@ -280,11 +292,13 @@ class PreferenceAdvice(_Counters):
         relevance = self.relevance
         rho = self._rho
         psi_m = adviser.confidence
-        s_a = self.meta_state(psi_cur, psi_m > psi_cur if strict else psi_m >= psi_cur, v)
+        more = psi_m > psi_cur if strict else psi_m >= psi_cur
+        s_a = (psi_bin * 2 + (1 if more else 0)) * eb + exp_bin
+        choose, learn = self._choose, self._learn
         while True:
-            a_a = self._choose(s_a, rng)
+            a_a = choose(s_a, rng)
             k_m = adviser.preferences
-            beta = fast_similarity(k_m, k_cur)
+            beta = self._similarity(k_m, k_cur)
             if self._clip and beta < 0.0:
                 beta = 0.0
             relevance[name] = rho * relevance.get(name, 0.0) + (1.0 - rho) * beta
@@ -293,7 +307,7 @@ class PreferenceAdvice(_Counters):
                 if lam < 0.0:
                     lam = 0.0
                 k_hat = [k + lam * m for k, m in zip(k_cur, k_m, strict=True)]
-                p_hat, psi_hat = fast_advised(k_hat)
+                p_hat, psi_hat = self._advised(k_hat)
                 reward = (1.0 + self._delta * (psi_hat - psi_cur)) ** 2
                 accepted.append(name)
             else:
@@ -313,9 +327,12 @@ class PreferenceAdvice(_Counters):
                     next_adviser, next_name = answer, candidate.name
                     break
             psi_next = next_adviser.confidence if next_adviser is not None else psi_m
-            s_next = self.meta_state(
-                psi_hat, psi_next > psi_hat if strict else psi_next >= psi_hat, v)
-            self._learn(s_a, a_a, reward, s_next)
+            psi_bin = int(psi_hat * pb)
+            if psi_bin >= pb:
+                psi_bin = pb - 1
+            more = psi_next > psi_hat if strict else psi_next >= psi_hat
+            s_next = (psi_bin * 2 + (1 if more else 0)) * eb + exp_bin
+            learn(s_a, a_a, reward, s_next)
             k_cur, p_cur, psi_cur = k_hat, p_hat, psi_hat
             if next_adviser is None:
                 break

@@ -36,7 +36,6 @@ from preference_advice_ros.core.params import (
     LearnerParams,
     PreferenceAdviceParams,
 )
-from preference_advice_ros.core.preference import fast_boltzmann
 from preference_advice_ros.core.seeding import RandomStream
 
 KIND = 'robot_agent'
@@ -119,6 +118,9 @@ class RobotAgent:
         self._p_min = self.learner.params.p_min
         self._sarsa = self.learner.params.method == 'sarsa'
         self._needs_stats = self.mechanism.needs_stats
+        self._boltzmann = self.learner._boltzmann
+        # Advisees call advise() on the hot path: skip one call layer.
+        self.advise = self.learner.advice  # type: ignore[method-assign]
         self._reset_run()
 
     # --- the lockstep loop -------------------------------------------------------------
@@ -204,7 +206,7 @@ class RobotAgent:
         i = state * n
         row = self._qa[i:i + n].tolist()
         visits = self._va[state]
-        probs = fast_boltzmann(row, visits, self._p_min)
+        probs = self._boltzmann(row, visits, self._p_min)
         for adviser in advisers:
             if adviser is self:
                 advisers = [x for x in advisers if x is not self]

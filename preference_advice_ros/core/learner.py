@@ -27,12 +27,41 @@ from preference_advice_ros.core.checkpoint import (
 )
 from preference_advice_ros.core.interfaces import Advice
 from preference_advice_ros.core.params import LearnerParams
-from preference_advice_ros.core.preference import fast_boltzmann, fast_preferences
+from preference_advice_ros.core.preference import fast_functions
 
 KIND = 'tabular_learner'
 _MAX_VISITS = 2**32 - 1
 # Learning rates for small visit counts, precomputed (pow costs more than a list lookup).
 _ALPHA_CACHE = 4096
+
+
+
+def _advice_factory():  # type: ignore[no-untyped-def]
+    """Return a constructor of `Advice` that skips the frozen dataclass's slow __setattr__."""
+    slots = getattr(Advice, '__slots__', ())
+    if tuple(slots) != ('preferences', 'confidence', 'known', 'probabilities', 'q_sum'):
+        return Advice  # pragma: no cover - interfaces changed: take the safe path
+    new = object.__new__
+    set_k = Advice.preferences.__set__  # type: ignore[attr-defined]
+    set_c = Advice.confidence.__set__  # type: ignore[attr-defined]
+    set_known = Advice.known.__set__  # type: ignore[attr-defined]
+    set_p = Advice.probabilities.__set__  # type: ignore[attr-defined]
+    set_q = Advice.q_sum.__set__  # type: ignore[attr-defined]
+
+    def make(preferences: tuple[float, ...], confidence: float, known: bool,
+             probabilities: tuple[float, ...], q_sum: float) -> Advice:
+        advice = new(Advice)
+        set_k(advice, preferences)
+        set_c(advice, confidence)
+        set_known(advice, known)
+        set_p(advice, probabilities)
+        set_q(advice, q_sum)
+        return advice
+
+    return make
+
+
+make_advice = _advice_factory()
 
 if array.array('I').itemsize != 4 or array.array('f').itemsize != 4:  # pragma: no cover
     raise ImportError('this platform has no 4-byte array typecodes I and f')
@@ -73,7 +102,7 @@ class TabularLearner:
         self._p_min = float(self.params.p_min)
         self._sarsa = self.params.method == 'sarsa'
         self._alpha = [(1.0 + v) ** -self._sigma for v in range(_ALPHA_CACHE)]
-        self._uniform = tuple([1.0 / self.n_actions] * self.n_actions)
+        self._boltzmann, self._preferences = fast_functions(self.n_actions)[:2]
 
     # --- reading -----------------------------------------------------------------------
 
@@ -91,17 +120,18 @@ class TabularLearner:
         """Return the GLIE Boltzmann probabilities p(s, .) (eqs 6, 16, floor p_min)."""
         self._check_state(s)
         n = self.n_actions
-        return fast_boltzmann(self._qa[s * n:s * n + n].tolist(), self._va[s], self._p_min)
+        return self._boltzmann(self._qa[s * n:s * n + n].tolist(), self._va[s], self._p_min)
 
     def advice(self, s: int) -> Advice:
         """Return this learner's advice for state `s`: K(s), psi(s), p(s), sum Q(s, .)."""
-        self._check_state(s)
+        if not 0 <= s < self.n_states:
+            raise ValueError(f'state: {s!r} is outside 0..{self.n_states - 1}')
         n = self.n_actions
         row = self._qa[s * n:s * n + n].tolist()
         v = self._va[s]
-        p = fast_boltzmann(row, v, self._p_min)
-        k, psi = fast_preferences(p)
-        return Advice(tuple(k), psi, v >= 1, tuple(p), math.fsum(row))
+        p = self._boltzmann(row, v, self._p_min)
+        k, psi = self._preferences(p)
+        return make_advice(tuple(k), psi, v >= 1, tuple(p), math.fsum(row))
 
     def alpha(self, s: int) -> float:
         """Return the learning rate 1 / (1 + v_t(s))^sigma of state `s`."""

@@ -21,6 +21,8 @@ import numpy as np
 _TOL = 1e-9
 
 ArrayLike = Sequence[float] | np.ndarray
+# A subnormal Q gap would make tau infinite and inf * 0 = NaN: cap it (still greedy).
+_TAU_MAX = 1e300
 
 
 def _vector(values: ArrayLike, name: str, n: int | None = None) -> np.ndarray:
@@ -93,7 +95,7 @@ def boltzmann(q: ArrayLike, visits: float, p_min: float = 0.02) -> np.ndarray:
     if v <= 1.0 or gap <= 0.0:
         p = np.full(n, 1.0 / n)
     else:
-        tau = math.log(v) / gap
+        tau = min(math.log(v) / gap, _TAU_MAX)
         weights = np.exp(tau * (q_arr - q_max))  # shifted by the max: never overflows
         p = weights / weights.sum()
     return (1.0 - n * p_min) * p + p_min
@@ -206,6 +208,8 @@ def fast_boltzmann(row: list[float], visits: float, p_min: float) -> list[float]
         gap = q_max - min(row)
         if gap > 0.0:
             tau = _log(visits) / gap
+            if tau > _TAU_MAX:
+                tau = _TAU_MAX
             weights = [_exp(tau * (q - q_max)) for q in row]
             scale = (1.0 - n * p_min) / sum(weights)
             return [w * scale + p_min for w in weights]
@@ -256,3 +260,94 @@ def fast_similarity(k_m: Sequence[float], k_o: Sequence[float]) -> float:
         return 0.0
     beta = dot / norm
     return 1.0 if beta > 1.0 else (-1.0 if beta < -1.0 else beta)
+
+
+# --- n = 4 (the foraging task): the same functions unrolled (3x faster in CPython). -------
+
+
+def fast_boltzmann4(row: list[float], visits: float, p_min: float) -> list[float]:
+    """`fast_boltzmann` for exactly 4 actions."""
+    if visits > 1.0:
+        q0, q1, q2, q3 = row
+        hi = q0 if q0 > q1 else q1
+        if q2 > hi:
+            hi = q2
+        if q3 > hi:
+            hi = q3
+        lo = q0 if q0 < q1 else q1
+        if q2 < lo:
+            lo = q2
+        if q3 < lo:
+            lo = q3
+        gap = hi - lo
+        if gap > 0.0:
+            tau = _log(visits) / gap
+            if tau > _TAU_MAX:
+                tau = _TAU_MAX
+            e0 = _exp(tau * (q0 - hi))
+            e1 = _exp(tau * (q1 - hi))
+            e2 = _exp(tau * (q2 - hi))
+            e3 = _exp(tau * (q3 - hi))
+            scale = (1.0 - 4.0 * p_min) / (e0 + e1 + e2 + e3)
+            return [e0 * scale + p_min, e1 * scale + p_min, e2 * scale + p_min,
+                    e3 * scale + p_min]
+    return [0.25, 0.25, 0.25, 0.25]
+
+
+def fast_preferences4(p: Sequence[float]) -> tuple[list[float], float]:
+    """`fast_preferences` for exactly 4 actions."""
+    p0, p1, p2, p3 = p
+    d0 = p0 - 0.25
+    d1 = p1 - 0.25
+    d2 = p2 - 0.25
+    d3 = p3 - 0.25
+    psi = _sqrt((d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3) * (4.0 / 3.0))
+    return ([d0 * abs(d0), d1 * abs(d1), d2 * abs(d2), d3 * abs(d3)],
+            psi if psi < 1.0 else 1.0)
+
+
+def fast_advised4(k_hat: Sequence[float]) -> tuple[list[float], float]:
+    """`fast_advised` for exactly 4 actions."""
+    k0, k1, k2, k3 = k_hat
+    x0 = 0.25 + _sqrt(k0) if k0 >= 0.0 else 0.25 - _sqrt(-k0)
+    x1 = 0.25 + _sqrt(k1) if k1 >= 0.0 else 0.25 - _sqrt(-k1)
+    x2 = 0.25 + _sqrt(k2) if k2 >= 0.0 else 0.25 - _sqrt(-k2)
+    x3 = 0.25 + _sqrt(k3) if k3 >= 0.0 else 0.25 - _sqrt(-k3)
+    if x0 < 0.0:
+        x0 = 0.0
+    if x1 < 0.0:
+        x1 = 0.0
+    if x2 < 0.0:
+        x2 = 0.0
+    if x3 < 0.0:
+        x3 = 0.0
+    scale = 1.0 / (x0 + x1 + x2 + x3)
+    x0 *= scale
+    x1 *= scale
+    x2 *= scale
+    x3 *= scale
+    d0 = x0 - 0.25
+    d1 = x1 - 0.25
+    d2 = x2 - 0.25
+    d3 = x3 - 0.25
+    psi = _sqrt((d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3) * (4.0 / 3.0))
+    return [x0, x1, x2, x3], (psi if psi < 1.0 else 1.0)
+
+
+def fast_similarity4(k_m: Sequence[float], k_o: Sequence[float]) -> float:
+    """`fast_similarity` for exactly 4 actions."""
+    a0, a1, a2, a3 = k_m
+    b0, b1, b2, b3 = k_o
+    norm = _sqrt((a0 * a0 + a1 * a1 + a2 * a2 + a3 * a3) * (b0 * b0 + b1 * b1 + b2 * b2
+                                                              + b3 * b3))
+    if norm == 0.0:
+        return 0.0
+    beta = (a0 * b0 + a1 * b1 + a2 * b2 + a3 * b3) / norm
+    return 1.0 if beta > 1.0 else (-1.0 if beta < -1.0 else beta)
+
+
+def fast_functions(n: int) -> tuple:  # type: ignore[type-arg]
+    """Return (boltzmann, preferences, advised, similarity) fast functions for n actions."""
+    if n == 4:
+        return fast_boltzmann4, fast_preferences4, fast_advised4, fast_similarity4
+    return fast_boltzmann, fast_preferences, fast_advised, fast_similarity
