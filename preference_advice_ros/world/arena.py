@@ -510,11 +510,12 @@ class ForagingArena:
             if any(hit[0] == own for hit in ray_hits):
                 ray_hits = self._physics.cast_ignoring_item(
                     self._assign[i], starts[base:base + n_rays], ends[base:base + n_rays])
-            for body, fraction in ray_hits:
+            for hit in ray_hits:
+                body = hit[0]
                 if body < 0:
                     code = code * radix + last * 2
                 else:
-                    b = int(fraction * d_bins)
+                    b = int(hit[2] * d_bins)
                     code = code * radix + (b if b < last else last) * 2 + (
                         TERRAIN if kinds[body] == _TERRAIN_BODY else 0)
             self._states[i] = code

@@ -9,9 +9,10 @@ are created once, in a fixed order, when the world is built; a new run only move
 Everything is static (mass 0) and the simulation is never stepped: the arena's rules are
 kinematic, pybullet is the collision and sensing backend.
 
-Geometry in pybullet: walls are boxes outside [0, size]^2; obstacles, terrain, items and
-robots are upright cylinders of height `BODY_HEIGHT` standing on z = 0; rays run at
-`RAY_HEIGHT`. Bodies not in use in a run are parked below the floor, out of every query.
+Geometry in pybullet: the walls are four planes bounding [0, size]^2; obstacles, terrain,
+items and robots are spheres centred on the plane z = `RAY_HEIGHT` in which all rays run, so
+each is seen as exactly its disc. Overlap queries look at z in [0, `BODY_HEIGHT`]. Bodies not
+in use in a run are parked far below, out of every query.
 A ray that starts inside a body does not report it (Bullet's convex ray test): that is how a
 robot's own body, the item it carries and the terrain under a rugged robot stay unseen.
 """
@@ -26,7 +27,7 @@ KIND_NAMES = ('wall', 'obstacle', 'terrain', 'item', 'robot')
 
 BODY_HEIGHT = 0.2
 RAY_HEIGHT = 0.1
-PARK_Z = -10.0
+PARK_Z = -100.0
 MAX_ITEMS = 30
 """Each item gets its own collision group bit so one robot's rays can ignore its own item."""
 
@@ -63,26 +64,27 @@ class PhysicsWorld:
         """Kind of each body, indexed by pybullet body id."""
         self.index: list[int] = []
         """Index of each body within its kind (obstacle k, item k, robot k), by body id."""
-        half = 0.5 * size
-        thickness = 1.0
-        # Walls: boxes just outside the arena, long enough to close the corners.
-        for cx, cy, hx, hy in ((-0.5 * thickness, half, 0.5 * thickness, half + thickness),
-                               (size + 0.5 * thickness, half, 0.5 * thickness, half + thickness),
-                               (half, -0.5 * thickness, half + thickness, 0.5 * thickness),
-                               (half, size + 0.5 * thickness, half + thickness,
-                                0.5 * thickness)):
-            shape = p.createCollisionShape(p.GEOM_BOX,
-                                           halfExtents=[hx, hy, 0.5 * BODY_HEIGHT],
+        # Walls: half-spaces (planes) bounding [0, size]^2; Bullet's ray test against a
+        # plane is much cheaper than against a box.
+        for normal, point in (((1.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
+                              ((-1.0, 0.0, 0.0), (size, 0.0, 0.0)),
+                              ((0.0, 1.0, 0.0), (0.0, 0.0, 0.0)),
+                              ((0.0, -1.0, 0.0), (0.0, size, 0.0))):
+            shape = p.createCollisionShape(p.GEOM_PLANE, planeNormal=normal,
                                            physicsClientId=cid)
-            self._add(p.createMultiBody(0.0, shape, -1, [cx, cy, 0.5 * BODY_HEIGHT],
-                                        physicsClientId=cid), WALL, len(self.kind))
-        self.obstacles = [self._cylinder(obstacle_radius, OBSTACLE, k)
+            self._add(p.createMultiBody(0.0, shape, -1, point, physicsClientId=cid), WALL,
+                      len(self.kind))
+        self.obstacles = [self._disc(obstacle_radius, OBSTACLE, k)
                           for k in range(obstacle_count)]
-        self.terrain = self._cylinder(terrain_radius, TERRAIN, 0)
-        self.items = [self._cylinder(item_radius, ITEM, k) for k in range(n_items)]
-        self.robots = [self._cylinder(robot_radius, ROBOT, k) for k in range(n_robots)]
-        for k, body in enumerate(self.items):
-            p.setCollisionFilterGroupMask(body, -1, 1 << (k + 1), _ALL, physicsClientId=cid)
+        self.terrain = self._disc(terrain_radius, TERRAIN, 0)
+        self.items = [self._disc(item_radius, ITEM, k) for k in range(n_items)]
+        self.robots = [self._disc(robot_radius, ROBOT, k) for k in range(n_robots)]
+        # Explicit groups (pybullet would put static bodies in group 2): bit 0 for every
+        # non-item body, bit k + 1 for item k, so a ray mask can drop exactly one item.
+        items = set(self.items)
+        for body in range(len(self.kind)):
+            group = 1 << (self.index[body] + 1) if body in items else 1
+            p.setCollisionFilterGroupMask(body, -1, group, _ALL, physicsClientId=cid)
         self._item_masks = [_ALL & ~(1 << (k + 1)) for k in range(n_items)]
         self.move(self.terrain, terrain_centre[0], terrain_centre[1])
 
@@ -93,7 +95,7 @@ class PhysicsWorld:
         self.kind.append(kind)
         self.index.append(index)
 
-    def _cylinder(self, radius: float, kind: int, index: int) -> int:
+    def _disc(self, radius: float, kind: int, index: int) -> int:
         shape = p.createCollisionShape(p.GEOM_CYLINDER, radius=radius, height=BODY_HEIGHT,
                                        physicsClientId=self._client)
         body = p.createMultiBody(0.0, shape, -1, [0.0, 0.0, PARK_Z],
@@ -102,8 +104,8 @@ class PhysicsWorld:
         return body
 
     def move(self, body: int, x: float, y: float) -> None:
-        """Put an upright body's base at (x, y) on the floor."""
-        p.resetBasePositionAndOrientation(body, (x, y, 0.5 * BODY_HEIGHT), _IDENTITY,
+        """Put a round body's centre at (x, y) on the ray plane."""
+        p.resetBasePositionAndOrientation(body, (x, y, RAY_HEIGHT), _IDENTITY,
                                           physicsClientId=self._client)
 
     def park(self, body: int) -> None:
@@ -124,17 +126,20 @@ class PhysicsWorld:
         return tuple(body for body, _ in found)
 
     def cast(self, starts: list[tuple[float, float, float]],
-             ends: list[tuple[float, float, float]]) -> list[tuple[int, float]]:
-        """First hit of each ray: (body id or -1, hit fraction in [0, 1])."""
-        results = p.rayTestBatch(starts, ends, physicsClientId=self._client)
-        return [(hit[0], hit[2]) for hit in results]
+             ends: list[tuple[float, float, float]]) -> tuple[tuple, ...]:
+        """First hit of each ray, as pybullet reports it.
+
+        Returns:
+            Per ray a tuple whose [0] is the body id (-1 for no hit) and [2] the hit fraction
+            along the ray in [0, 1] (the rest is pybullet's hit position and normal).
+        """
+        return p.rayTestBatch(starts, ends, physicsClientId=self._client)
 
     def cast_ignoring_item(self, item: int, starts: list[tuple[float, float, float]],
-                           ends: list[tuple[float, float, float]]) -> list[tuple[int, float]]:
+                           ends: list[tuple[float, float, float]]) -> tuple[tuple, ...]:
         """Like `cast`, but item number `item` (not body id) is invisible to these rays."""
-        results = p.rayTestBatch(starts, ends, collisionFilterMask=self._item_masks[item],
-                                 physicsClientId=self._client)
-        return [(hit[0], hit[2]) for hit in results]
+        return p.rayTestBatch(starts, ends, collisionFilterMask=self._item_masks[item],
+                              physicsClientId=self._client)
 
     def close(self) -> None:
         """Disconnect the pybullet client (idempotent)."""
