@@ -1,0 +1,145 @@
+"""A client of the team's graph for code that is not itself a callback.
+
+The coordinator, the demo, the benchmark and the tests drive robots and the world from plain
+Python code. `GraphClient` owns a node spun by a SingleThreadedExecutor in a background
+thread (the fastest round trips on these machines, see the ros2-jazzy-from-pypi note) and
+offers `call(...)`: an async request waited on with a timeout, safe because the caller is
+never an executor callback. `call_many` sends one request to each of several robots at once
+and waits for all (the lockstep phases fan out this way).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+
+class CallError(RuntimeError):
+    """A service call failed: not on the graph, no answer in time, or refused."""
+
+    def __init__(self, service: str, reason: str) -> None:
+        self.service = service
+        self.reason = reason
+        super().__init__(f'{service}: {reason}')
+
+
+class GraphClient:
+    """A node in a background executor thread, for service calls from ordinary code."""
+
+    def __init__(self, name: str, context: Any = None) -> None:
+        """Create the node and start spinning it.
+
+        Args:
+            name: The node's name.
+            context: An rclpy context (default: the global one; `rclpy.init` must be done).
+        """
+        self.node = Node(name, context=context)
+        self._executor = SingleThreadedExecutor(context=context)
+        self._executor.add_node(self.node)
+        self._clients: dict[tuple[type, str], Any] = {}
+        self._thread = threading.Thread(target=self._spin, name=f'{name}-spin', daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        try:
+            self._executor.spin()
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+
+    def client(self, srv_type: type, service: str) -> Any:
+        """Return (creating once) a client of `service`."""
+        key = (srv_type, service)
+        if key not in self._clients:
+            self._clients[key] = self.node.create_client(srv_type, service)
+        return self._clients[key]
+
+    def wait_for(self, services: Sequence[tuple[type, str]], timeout: float) -> list[str]:
+        """Wait until every service is on the graph; return those still missing."""
+        deadline = time.monotonic() + timeout
+        missing = list(services)
+        while missing:
+            missing = [s for s in missing if not self.client(*s).service_is_ready()]
+            if not missing or time.monotonic() >= deadline:
+                break
+            time.sleep(0.02)
+        return [name for _, name in missing]
+
+    def call(self, srv_type: type, service: str, request: Any, timeout: float,
+             check: bool = True) -> Any:
+        """Send `request` and wait for the response.
+
+        Args:
+            srv_type: The service type.
+            service: The service's full name.
+            request: The request.
+            timeout: Seconds to wait for the answer.
+            check: Raise CallError when the response has `success` false.
+
+        Raises:
+            CallError: If the service is not on the graph, does not answer within
+                `timeout`, or (with `check`) refuses.
+        """
+        return self.call_many(srv_type, [(service, request)], timeout, check)[0]
+
+    def call_many(self, srv_type: type, calls: Sequence[tuple[str, Any]], timeout: float,
+                  check: bool = True) -> list[Any]:
+        """Send every (service, request) at once, wait for all; responses in order.
+
+        Raises:
+            CallError: For the first call that failed (see `call`).
+        """
+        futures = []
+        for service, request in calls:
+            client = self.client(srv_type, service)
+            if not client.service_is_ready() and not client.wait_for_service(
+                    timeout_sec=min(timeout, 1.0)):
+                for other, (_, done_client) in futures:
+                    done_client.remove_pending_request(other)
+                raise CallError(service, 'not on the graph')
+            futures.append((client.call_async(request), client))
+        done = threading.Event()
+        remaining = [len(futures)]
+        lock = threading.Lock()
+
+        def finished(_: Any) -> None:
+            with lock:
+                remaining[0] -= 1
+                if remaining[0] == 0:
+                    done.set()
+
+        for future, _ in futures:
+            future.add_done_callback(finished)
+        if not done.wait(timeout):
+            for (future, client), (service, _) in zip(futures, calls, strict=True):
+                if not future.done():
+                    client.remove_pending_request(future)
+                    slow = service
+            raise CallError(slow, f'no answer within {timeout:g} s')
+        responses = [future.result() for future, _ in futures]
+        if check:
+            for response, (service, _) in zip(responses, calls, strict=True):
+                if response is None:
+                    raise CallError(service, 'the request failed')
+                if hasattr(response, 'success') and not response.success:
+                    raise CallError(service, f'refused: {response.error}')
+        return responses
+
+    def close(self) -> None:
+        """Stop spinning and destroy the node."""
+        self._executor.shutdown(timeout_sec=1.0)
+        self._thread.join(timeout=2.0)
+        self.node.destroy_node()
+
+
+def ensure_init(args: Sequence[str] | None = None) -> bool:
+    """Initialise rclpy once; return True if this call did it (the caller shuts down)."""
+    if rclpy.ok():
+        return False
+    rclpy.init(args=list(args) if args is not None else None)
+    return True

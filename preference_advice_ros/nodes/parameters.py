@@ -1,0 +1,102 @@
+"""Declaring node parameters with descriptors and ranges, and refusing bad values clearly.
+
+rclpy already refuses a YAML or command-line value outside a declared range, but its
+message ("Invalid parameter value (99) for parameter. Reason: ...") is easy to misread and
+the exception ends the process with a traceback. Nodes declare their parameters through
+`declare`, and `main` functions turn any `ParameterError` into one line on stderr naming
+the parameter, and exit code 2.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import ParameterException
+from rclpy.node import Node
+
+#: Exit code of a node refused at start because of a bad parameter.
+EXIT_BAD_PARAMETER = 2
+
+
+class ParameterError(ValueError):
+    """A node parameter has a value the node cannot run with."""
+
+    def __init__(self, node_name: str, parameter: str, reason: str) -> None:
+        self.node_name = node_name
+        self.parameter = parameter
+        self.reason = reason
+        super().__init__(f'{node_name}: parameter {parameter!r}: {reason}')
+
+
+@dataclass(frozen=True, slots=True)
+class Spec:
+    """One parameter: its default, what it means, and its allowed values.
+
+    Attributes:
+        name: The parameter's name.
+        default: Its default (also fixes its type).
+        description: What it means (shown by `ros2 param describe`).
+        low: Smallest allowed value of a number (inclusive), or None.
+        high: Largest allowed value of a number (inclusive), or None.
+        choices: Allowed values of a string, or None for any string.
+    """
+
+    name: str
+    default: Any
+    description: str
+    low: float | None = None
+    high: float | None = None
+    choices: Sequence[str] | None = None
+
+
+def _descriptor(spec: Spec) -> ParameterDescriptor:
+    text = spec.description
+    if spec.choices is not None:
+        text += f' One of: {", ".join(spec.choices)}.'
+    descriptor = ParameterDescriptor(description=text)
+    if isinstance(spec.default, bool) or spec.low is None:
+        return descriptor
+    if isinstance(spec.default, int):
+        descriptor.integer_range = [
+            IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=1)]
+    elif isinstance(spec.default, float):
+        descriptor.floating_point_range = [
+            FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
+    return descriptor
+
+
+def declare(node: Node, specs: Sequence[Spec]) -> dict[str, Any]:
+    """Declare every parameter and return their values by name.
+
+    Raises:
+        ParameterError: If a value (from YAML or the command line) is out of range, has the
+            wrong type, or is not one of a string parameter's choices.
+    """
+    values: dict[str, Any] = {}
+    for spec in specs:
+        try:
+            parameter = node.declare_parameter(spec.name, spec.default, _descriptor(spec))
+        except ParameterException as error:
+            raise ParameterError(node.get_fully_qualified_name(), spec.name,
+                                 _explain(spec, error)) from error
+        value = parameter.value
+        if spec.choices is not None and value not in spec.choices:
+            raise ParameterError(node.get_fully_qualified_name(), spec.name,
+                                 f'{value!r} is not one of {", ".join(spec.choices)}')
+        if isinstance(value, float) and value != value:
+            raise ParameterError(node.get_fully_qualified_name(), spec.name, 'is NaN')
+        values[spec.name] = list(value) if isinstance(value, (list, tuple)) else value
+    return values
+
+
+def _explain(spec: Spec, error: ParameterException) -> str:
+    text = str(error)
+    if 'out of range' in text or (spec.low is not None and 'range' in text):
+        return (f'value out of range [{spec.low:g}, {spec.high:g}] ({text}); '
+                f'{spec.description}')
+    if 'type' in type(error).__name__.lower() or 'type' in text:
+        return f'expected a value of type {type(spec.default).__name__} ({text})'
+    return text

@@ -1,0 +1,166 @@
+"""A teammate behind a ROS service, seen by the advice mechanisms as a core `Adviser`.
+
+`advise(state)` sends a RequestAdvice request with an async client and waits for the answer
+on a `threading.Event` with a timeout (default 50 ms). It is called from inside the robot's
+`choose_action` callback, so the node must spin a MultiThreadedExecutor and the client must
+be in its own callback group: another executor thread then takes the response and
+completes the future while this one waits. rclpy's sync `Client.call()` is never used (it
+waits without a timeout and deadlocks a single-threaded executor).
+
+An adviser that is not on the graph, does not answer in time, or answers with an error or a
+malformed answer is unavailable for that request: `advise` returns None, the mechanism goes
+on without it, and the failure is counted.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass, field
+
+from preference_advice_interfaces.srv import GetExchangeStats, RequestAdvice
+from rclpy.callback_groups import CallbackGroup
+from rclpy.node import Node
+
+from preference_advice_ros.core.interfaces import Advice, ExchangeStats
+from preference_advice_ros.nodes.handlers import check_advice_reply
+
+
+@dataclass
+class AdviserCounters:
+    """How requests to one adviser went.
+
+    Attributes:
+        requests: Requests sent (advice and exchange statistics).
+        answered: Requests answered with a valid answer in time.
+        unavailable: Requests that failed: not on the graph, timed out, refused, malformed.
+        timeouts: Of `unavailable`, those that timed out.
+        last_error: What went wrong last, for logs.
+        round_trip_s: Round-trip times of answered requests, in seconds (for benchmarks;
+            only kept when `keep_round_trips` is set).
+    """
+
+    requests: int = 0
+    answered: int = 0
+    unavailable: int = 0
+    timeouts: int = 0
+    last_error: str = ''
+    round_trip_s: list[float] = field(default_factory=list)
+
+
+class RemoteAdviser:
+    """An `ExchangeAdviser` whose answers come from another robot node's services.
+
+    Attributes:
+        name: The adviser robot's name (robot_<j>).
+        counters: How requests to this adviser went, cumulative.
+        failed_since_mark: Requests that failed since the last `mark()`.
+    """
+
+    def __init__(self, node: Node, name: str, namespace: str, requester: str,
+                 n_actions: int, timeout_s: float, callback_group: CallbackGroup,
+                 keep_round_trips: bool = False) -> None:
+        """Create the clients.
+
+        Args:
+            node: The node that owns the clients.
+            name: The adviser robot's name.
+            namespace: The adviser's namespace, for example /robot_1.
+            requester: The asking robot's name (sent in every request).
+            n_actions: Number of actions, to check answers.
+            timeout_s: How long to wait for an answer before treating the adviser as
+                unavailable, in seconds.
+            callback_group: The group the clients' responses are taken in; must not be the
+                group of the callback that calls `advise`.
+            keep_round_trips: Record every round-trip time in `counters.round_trip_s`.
+        """
+        self.name = name
+        # The node behind the namespace answers with its own robot name (robot_<j>); for a
+        # virtual expert that differs from its adviser name.
+        self.robot = namespace.rstrip('/').rsplit('/', 1)[-1]
+        self._requester = requester
+        self._n_actions = n_actions
+        self._timeout_s = timeout_s
+        self._keep = keep_round_trips
+        self._advice_client = node.create_client(
+            RequestAdvice, f'{namespace}/request_advice', callback_group=callback_group)
+        self._stats_client = node.create_client(
+            GetExchangeStats, f'{namespace}/exchange_stats', callback_group=callback_group)
+        self.counters = AdviserCounters()
+        self.failed_since_mark = 0
+
+    @property
+    def service_name(self) -> str:
+        """The advice service this adviser is reached at."""
+        return self._advice_client.srv_name
+
+    def is_ready(self) -> bool:
+        """Whether the adviser's advice service is on the graph."""
+        return self._advice_client.service_is_ready()
+
+    def mark(self) -> None:
+        """Start counting failures afresh (the robot calls this at every act phase)."""
+        self.failed_since_mark = 0
+
+    def _fail(self, error: str, timeout: bool = False) -> None:
+        self.counters.unavailable += 1
+        self.counters.timeouts += int(timeout)
+        self.counters.last_error = error
+        self.failed_since_mark += 1
+
+    def _call(self, client, request):  # noqa: ANN001, ANN202 - any service type
+        """Send `request`, wait at most the timeout, return the response or None."""
+        self.counters.requests += 1
+        if not client.service_is_ready():
+            self._fail(f'{client.srv_name} is not on the graph')
+            return None
+        done = threading.Event()
+        start = time.perf_counter()
+        future = client.call_async(request)
+        future.add_done_callback(lambda _: done.set())
+        if not done.wait(self._timeout_s):
+            client.remove_pending_request(future)
+            future.cancel()
+            self._fail(f'{client.srv_name} did not answer within {self._timeout_s:g} s',
+                       timeout=True)
+            return None
+        if self._keep:
+            self.counters.round_trip_s.append(time.perf_counter() - start)
+        response = future.result()
+        if response is None:
+            self._fail(f'{client.srv_name}: the request failed')
+        return response
+
+    def advise(self, state: int) -> Advice | None:
+        """Return the adviser's advice for `state`, or None when it is unavailable."""
+        response = self._call(self._advice_client,
+                              RequestAdvice.Request(requester=self._requester,
+                                                    state=int(state)))
+        if response is None:
+            return None
+        if not response.success:
+            self._fail(f'{self.name} refused: {response.error}')
+            return None
+        advice, error = check_advice_reply(
+            expected_adviser=self.robot, n_actions=self._n_actions,
+            adviser=response.adviser, preferences=response.preferences,
+            confidence=response.confidence, known=response.known,
+            probabilities=response.probabilities, q_sum=response.q_sum)
+        if advice is None:
+            self._fail(f'{self.name} sent a malformed answer: {error}')
+            return None
+        self.counters.answered += 1
+        return advice
+
+    def exchange_stats(self) -> ExchangeStats | None:
+        """Return the adviser's Advice Exchange statistics, or None when unavailable."""
+        response = self._call(self._stats_client,
+                              GetExchangeStats.Request(requester=self._requester))
+        if response is None:
+            return None
+        if not response.success or response.adviser != self.robot:
+            self._fail(f'{self.name} refused exchange_stats: {response.error}')
+            return None
+        self.counters.answered += 1
+        return ExchangeStats(q_ep=response.q_ep, cq=response.cq, bq=response.bq,
+                             runs=response.runs)

@@ -1,0 +1,499 @@
+"""robot_node: one robot of the team, a thin ROS 2 adapter around a core `RobotAgent`.
+
+Start one per robot, in namespace /robot_<i> (or <prefix>/robot_<i>):
+
+    ros2 run preference_advice_ros robot_node --ros-args -r __ns:=/robot_0 \
+        -p robot_id:=0 -p robot_type:=S-NR --params-file config/robot_node.yaml
+
+Services (relative to the namespace):
+    request_advice  RequestAdvice     this robot's advice for a state, from its own Q-table
+    exchange_stats  GetExchangeStats  its Advice Exchange statistics
+    configure       ConfigureRobot    a fresh learner for a trial, or a rollback
+    begin_run, learn, choose_action, end_run   the lockstep phases (the coordinator calls)
+Topics:
+    preference      PreferenceVector  preference levels and confidence, every act phase
+    advice_events   AdviceEvent       what the advice mechanism did, every act phase
+
+Callback groups: the lockstep services share one mutually exclusive group (the coordinator
+calls them one at a time per robot); request_advice / exchange_stats are in a reentrant group
+so teammates are answered while this robot is itself inside choose_action asking them; the
+adviser clients' responses are taken in a third group. A MultiThreadedExecutor runs them.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+import threading
+from pathlib import Path
+
+import rclpy
+from preference_advice_interfaces.msg import AdviceEvent, PreferenceVector
+from preference_advice_interfaces.srv import (
+    BeginRun,
+    ChooseAction,
+    ConfigureRobot,
+    EndRun,
+    GetExchangeStats,
+    LearnStep,
+    RequestAdvice,
+)
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+
+from preference_advice_ros.core.agent import RobotAgent
+from preference_advice_ros.core.checkpoint import CheckpointError
+from preference_advice_ros.core.params import (
+    AdviceExchangeParams,
+    LearnerParams,
+    PreferenceAdviceParams,
+)
+from preference_advice_ros.nodes import conversions
+from preference_advice_ros.nodes.handlers import (
+    ROBOT_TYPES,
+    answer_advice_request,
+    robot_name,
+)
+from preference_advice_ros.nodes.parameters import (
+    EXIT_BAD_PARAMETER,
+    ParameterError,
+    Spec,
+    declare,
+)
+from preference_advice_ros.nodes.remote_adviser import RemoteAdviser
+from preference_advice_ros.world.state import N_STATES
+
+#: Actions of the foraging task (move_forward, rotate_left, rotate_right, interact).
+N_ACTIONS = 4
+
+#: Node mechanism names (as in the experiment specs) -> the core's names.
+MECHANISMS = {'none': 'none', 'preference': 'preference_advice', 'exchange': 'advice_exchange'}
+
+#: Checkpoints of a trial kept per robot: the last two completed-run counts, so that every
+#: robot can roll back to the end of the last run the whole team completed.
+KEEP_CHECKPOINTS = 2
+
+_SAFE = re.compile(r'[^A-Za-z0-9_.-]')
+
+PARAMETERS = (
+    Spec('robot_id', 0, 'Index i of this robot; its name is robot_<i> and its namespace '
+         'must end in /robot_<i>.', 0, 255),
+    Spec('robot_type', 'S-NR', "The robot's type (paper section 4): Slow/Fast, "
+         'Non-Rugged/Rugged.', choices=ROBOT_TYPES),
+    Spec('team_size', 4, 'Robots on the acting team (robot_0 .. robot_<n-1>); only they may '
+         'ask this robot for advice.', 1, 64),
+    Spec('mechanism', 'preference', 'Advice mechanism of the learner built at start (a '
+         'coordinator may configure another per trial).', choices=tuple(MECHANISMS)),
+    Spec('seed', 0, "Seed of the robot's own generator for the learner built at start.",
+         0, 2**63 - 1),
+    Spec('advisers', [''], 'Names of the advisers (robot_<j>); empty: every teammate.'),
+    Spec('advice_timeout', 0.05, 'Seconds to wait for an adviser before treating it as '
+         'unavailable for that request (issue 6: default 50 ms).', 0.001, 60.0),
+    Spec('adviser_wait', 10.0, 'Seconds begin_run waits for every adviser to appear on the '
+         'graph before it goes on without the missing ones.', 0.0, 600.0),
+    Spec('checkpoint_dir', '', 'Folder of the per-run checkpoints; empty: '
+         '$ROS_HOME/preference_advice_ros/checkpoints (ROS_HOME defaults to ~/.ros).'),
+    Spec('load', '', 'A checkpoint to load the learner built at start from (an expert).'),
+    Spec('frozen', False, 'Never update the learner (a virtual expert that only advises).'),
+    Spec('publish', True, 'Publish preference and advice_events at every act phase.'),
+)
+
+# ROS ranges are inclusive; the core checks exclusive bounds itself (from_mapping), and a
+# refusal there is reported under the parameter's name too.
+_LEARNING = {
+    'learner': (LearnerParams, {
+        'method': 'Update rule: q_learning (eq 4, the paper) or sarsa (SARSA(0), eq 5).',
+        'gamma': 'Discount factor gamma of eqs 4 and 5 (paper section 4).',
+        'sigma': 'Exponent of the learning rate alpha = 1 / (1 + v_t(s))^sigma (section 4).',
+        'p_min': 'Minimum probability of every action (paper section 4).',
+        'q_init': 'Initial value of every Q(s, a) (novices: 0, paper section 4).',
+    }),
+    'preference_advice': (PreferenceAdviceParams, {
+        'delta': 'Coefficient delta of the accept reward, eq 20 (paper section 4).',
+        'rho': 'Decay rate rho of the relevance average, eq 22 (notes, ref).',
+        'epsilon': 'Probability of a random meta-MDP action (paper section 4).',
+        'gamma_a': 'Discount of the meta-MDP Q-learning (notes, ref).',
+        'psi_bins': 'Intervals of the confidence psi_o in the meta state (notes, ref).',
+        'experience_bins': 'Intervals of 1 / v_t(s) in the meta state (notes, ref).',
+        'strict_confidence': 'Meta state bit psi_m > psi_o (paper); false: the ref >=.',
+        'clip_similarity': 'Clip beta (eq 21) at 0 as the reference code does.',
+    }),
+    'advice_exchange': (AdviceExchangeParams, {
+        'delta': 'Advice only if q_ep of the advisee < delta * q_ep of the adviser.',
+        'rho': 'Advice only if sum_a Q_i(s, a) < rho * sum_a Q_k(s, a).',
+        'cq_decay': 'Current quality update: cq <- cq_decay cq + (1 - cq_decay) q_ep.',
+        'bq_decay': 'Best quality decay after a run that does not beat it.',
+    }),
+}
+
+
+def learning_specs() -> list[Spec]:
+    """Node parameters `<section>.<field>` for every learning hyperparameter."""
+    specs = []
+    for section, (cls, descriptions) in _LEARNING.items():
+        defaults = cls().to_dict()
+        ranges = cls._RANGES
+        for key, default in defaults.items():
+            allowed = ranges.get(key)
+            text = descriptions[key] + f' Default from config/learning.yaml {section}.{key}.'
+            if isinstance(allowed, tuple) and allowed and isinstance(allowed[0], str):
+                specs.append(Spec(f'{section}.{key}', default, text, choices=allowed))
+            elif allowed is not None and not isinstance(default, bool):
+                specs.append(Spec(f'{section}.{key}', default, text, allowed[0], allowed[1]))
+            else:
+                specs.append(Spec(f'{section}.{key}', default, text))
+    return specs
+
+
+def _safe(text: str) -> str:
+    return _SAFE.sub('_', text) or '_'
+
+
+class RobotNode(Node):
+    """One robot: serves advice from its learner and runs the lockstep phases."""
+
+    def __init__(self) -> None:
+        """Declare and check the parameters, build the learner, create the interfaces.
+
+        Raises:
+            ParameterError: If a parameter is out of range, of the wrong type, or invalid.
+        """
+        super().__init__('robot_node')
+        values = declare(self, PARAMETERS)
+        learning = declare(self, learning_specs())
+        self._fq = self.get_fully_qualified_name()
+        self.robot_id = int(values['robot_id'])
+        self.robot = robot_name(self.robot_id)
+        namespace = self.get_namespace()
+        if namespace.rstrip('/').rsplit('/', 1)[-1] != self.robot:
+            raise ParameterError(self._fq, 'robot_id', (
+                f'robot_id {self.robot_id} needs the node in namespace .../{self.robot}, '
+                f'it is in {namespace!r} (start it with --ros-args -r __ns:=/{self.robot})'))
+        self.parent_namespace = namespace.rstrip('/').rsplit('/', 1)[0]
+        self.robot_type = values['robot_type']
+        self.timeout_s = float(values['advice_timeout'])
+        self.adviser_wait_s = float(values['adviser_wait'])
+        self.publish = bool(values['publish'])
+        self.n_states, self.n_actions = N_STATES, N_ACTIONS
+        self._params = self._learning_params(learning)
+        checkpoint_dir = values['checkpoint_dir']
+        if not checkpoint_dir:
+            ros_home = os.environ.get('ROS_HOME', os.path.join(os.path.expanduser('~'), '.ros'))
+            checkpoint_dir = os.path.join(ros_home, 'preference_advice_ros', 'checkpoints')
+        self.checkpoint_dir = Path(checkpoint_dir)
+
+        team = [robot_name(i) for i in range(int(values['team_size']))]
+        advisers = [a for a in values['advisers'] if a]
+        if not advisers:
+            advisers = [name for name in team if name != self.robot]
+        for name in advisers:
+            if not re.fullmatch(r'[A-Za-z][A-Za-z0-9_]*', name) or name == self.robot:
+                raise ParameterError(self._fq, 'advisers', (
+                    f'{name!r} is not a teammate name (robot_<j>, not this robot)'))
+
+        self._lockstep_group = MutuallyExclusiveCallbackGroup()
+        self._advice_group = ReentrantCallbackGroup()
+        self._client_group = ReentrantCallbackGroup()
+        self._lock = threading.Lock()  # configure vs. advice answers
+        self.run = 0
+        self.iteration = 0
+        self.trial = 'default'
+        self._unavailable_run = 0
+        self.agent: RobotAgent
+        self.team: list[str]
+        self.advisers: list[RemoteAdviser]
+        self._clients_by_ns: dict[str, RemoteAdviser] = {}
+        error = self._configure(
+            trial='default', robot_type=self.robot_type, mechanism=values['mechanism'],
+            seed=int(values['seed']), advisers=advisers,
+            namespaces=[f'{self.parent_namespace}/{a}' for a in advisers], team=team,
+            frozen=bool(values['frozen']), load=values['load'], restore_runs=-1,
+            write_checkpoints=False)
+        if error:
+            raise ParameterError(self._fq, 'load' if values['load'] else 'mechanism', error)
+
+        self._preference_pub = self.create_publisher(PreferenceVector, 'preference', 10)
+        self._event_pub = self.create_publisher(AdviceEvent, 'advice_events', 10)
+        self.create_service(RequestAdvice, 'request_advice', self._on_request_advice,
+                            callback_group=self._advice_group)
+        self.create_service(GetExchangeStats, 'exchange_stats', self._on_exchange_stats,
+                            callback_group=self._advice_group)
+        for srv_type, name, callback in (
+                (ConfigureRobot, 'configure', self._on_configure),
+                (BeginRun, 'begin_run', self._on_begin_run),
+                (LearnStep, 'learn', self._on_learn),
+                (ChooseAction, 'choose_action', self._on_choose_action),
+                (EndRun, 'end_run', self._on_end_run)):
+            self.create_service(srv_type, name, callback, callback_group=self._lockstep_group)
+        self.get_logger().info(
+            f'{self.robot} ({self.robot_type}) ready: mechanism {values["mechanism"]}, '
+            f'advisers {", ".join(advisers) or "none"}, advice timeout '
+            f'{self.timeout_s * 1000:g} ms, checkpoints in {self.checkpoint_dir}')
+
+    # --- set-up --------------------------------------------------------------------------
+
+    def _learning_params(self, learning: dict) -> dict:
+        out = {}
+        for section, (cls, _) in _LEARNING.items():
+            prefix = section + '.'
+            mapping = {k[len(prefix):]: v for k, v in learning.items() if k.startswith(prefix)}
+            try:
+                out[section] = cls.from_mapping(mapping)
+            except ValueError as error:
+                key = next((k for k in mapping if f'.{k}:' in str(error)), '')
+                raise ParameterError(self._fq, f'{section}.{key}' if key else section,
+                                     str(error)) from None
+        return out
+
+    def _make_agent(self, mechanism: str, seed: int) -> RobotAgent:
+        kind = MECHANISMS[mechanism]
+        mech_params = {'preference_advice': self._params['preference_advice'],
+                       'advice_exchange': self._params['advice_exchange']}.get(kind)
+        return RobotAgent(self.robot, self.robot_type, self.n_states, self.n_actions, kind,
+                          self._params['learner'], seed=seed, mechanism_params=mech_params,
+                          exchange_params=self._params['advice_exchange'])
+
+    def _adviser(self, name: str, namespace: str) -> RemoteAdviser:
+        key = f'{name}@{namespace}'
+        if key not in self._clients_by_ns:  # clients are reused across trials
+            self._clients_by_ns[key] = RemoteAdviser(
+                self, name, namespace, self.robot, self.n_actions, self.timeout_s,
+                self._client_group)
+        return self._clients_by_ns[key]
+
+    def _trial_dir(self, trial: str) -> Path:
+        return self.checkpoint_dir / _safe(trial)
+
+    def _checkpoint_path(self, trial: str, completed: int) -> Path:
+        return self._trial_dir(trial) / f'{self.robot}.after_{completed:06d}.ckpt'
+
+    def _configure(self, *, trial: str, robot_type: str, mechanism: str, seed: int,
+                   advisers: list[str], namespaces: list[str], team: list[str], frozen: bool,
+                   load: str, restore_runs: int, write_checkpoints: bool = True) -> str:
+        """Build (or restore) the learner; return an error, or '' on success."""
+        if robot_type != self.robot_type:
+            return (f'robot_type {robot_type!r} requested, this robot is {self.robot_type} '
+                    '(its robot_type parameter)')
+        if mechanism not in MECHANISMS:
+            return f'mechanism {mechanism!r} is not one of {", ".join(MECHANISMS)}'
+        if len(advisers) != len(namespaces):
+            return (f'{len(advisers)} advisers but {len(namespaces)} adviser namespaces')
+        if self.robot in advisers:
+            return f'{self.robot} cannot be its own adviser'
+        try:
+            agent = self._make_agent(mechanism, seed)
+            if load:
+                agent.load(load, check_name=False)
+            if frozen:
+                agent.freeze()
+            if restore_runs >= 0 and not frozen:
+                path = self._checkpoint_path(trial, restore_runs)
+                if restore_runs == 0 and not path.exists():
+                    pass  # nothing learned yet: the fresh learner is the state after 0 runs
+                else:
+                    agent.load(path)
+        except (CheckpointError, OSError, ValueError) as error:
+            return f'cannot build the learner: {error}'
+        if restore_runs < 0 and write_checkpoints and not frozen:
+            trial_dir = self._trial_dir(trial)
+            trial_dir.mkdir(parents=True, exist_ok=True)
+            for old in trial_dir.glob(f'{self.robot}.after_*.ckpt'):
+                old.unlink()  # a new trial of the same name starts from nothing
+        remote = [self._adviser(a, ns) for a, ns in zip(advisers, namespaces, strict=True)]
+        with self._lock:
+            self.agent = agent
+            self.team = list(team)
+            self.advisers = remote
+            self.trial = trial
+            self.mechanism = mechanism
+            self.frozen = frozen
+            self._write_checkpoints = write_checkpoints and not frozen
+        return ''
+
+    # --- advice (read only) ----------------------------------------------------------------
+
+    def _on_request_advice(self, request: RequestAdvice.Request,
+                           response: RequestAdvice.Response) -> RequestAdvice.Response:
+        agent, team = self.agent, self.team
+        reply = answer_advice_request(
+            own_name=self.robot, team=team, n_states=self.n_states, n_actions=self.n_actions,
+            requester=request.requester, state=request.state,
+            advisee_preferences=request.advisee_preferences, advise=agent.advise)
+        return conversions.fill_advice_response(response, self.robot, reply)
+
+    def _on_exchange_stats(self, request: GetExchangeStats.Request,
+                           response: GetExchangeStats.Response) -> GetExchangeStats.Response:
+        response.adviser = self.robot
+        if request.requester not in self.team or request.requester == self.robot:
+            response.success = False
+            response.error = f'requester {request.requester!r} is not a teammate'
+            return response
+        stats = self.agent.exchange_stats()
+        response.success = True
+        response.q_ep, response.cq, response.bq = stats.q_ep, stats.cq, stats.bq
+        response.runs = int(stats.runs)
+        return response
+
+    # --- lockstep ----------------------------------------------------------------------------
+
+    def _on_configure(self, request: ConfigureRobot.Request,
+                      response: ConfigureRobot.Response) -> ConfigureRobot.Response:
+        error = self._configure(
+            trial=request.trial, robot_type=request.robot_type, mechanism=request.mechanism,
+            seed=int(request.seed), advisers=list(request.advisers),
+            namespaces=list(request.adviser_namespaces), team=list(request.team),
+            frozen=request.frozen, load=request.load, restore_runs=int(request.restore_runs))
+        response.success = not error
+        response.error = error
+        response.completed_runs = int(self.agent.runs)
+        if error:
+            self.get_logger().error(f'configure refused: {error}')
+        else:
+            self.get_logger().info(
+                f'configured for trial {request.trial}: {request.mechanism}, seed '
+                f'{request.seed}, advisers {", ".join(request.advisers) or "none"}'
+                + (f', restored after {request.restore_runs} runs'
+                   if request.restore_runs >= 0 else ''))
+        return response
+
+    def _on_begin_run(self, request: BeginRun.Request,
+                      response: BeginRun.Response) -> BeginRun.Response:
+        agent = self.agent
+        response.completed_runs = int(agent.runs)
+        if request.run != agent.runs and not self.frozen:
+            response.success = False
+            response.error = (f'run {request.run} requested but {self.robot} has completed '
+                              f'{agent.runs} runs of trial {self.trial}')
+            return response
+        missing = [a for a in self.advisers if not a.is_ready()]
+        if missing and self.adviser_wait_s > 0:
+            for adviser in missing:  # wait_for_service sleeps; it needs no executor thread
+                adviser._advice_client.wait_for_service(timeout_sec=self.adviser_wait_s)
+            missing = [a for a in self.advisers if not a.is_ready()]
+        if missing:
+            self.get_logger().warning(
+                'advisers not on the graph at the start of run '
+                f'{request.run}: {", ".join(a.name for a in missing)}')
+        agent.begin_run()
+        self.run = int(request.run)
+        self.iteration = 0
+        self._unavailable_run = 0
+        response.success = True
+        return response
+
+    def _on_learn(self, request: LearnStep.Request,
+                  response: LearnStep.Response) -> LearnStep.Response:
+        try:
+            self.agent.learn(int(request.state),
+                             float(request.reward) if request.has_reward else None,
+                             bool(request.terminal))
+        except ValueError as error:
+            response.success, response.error = False, str(error)
+            return response
+        self.iteration = int(request.iteration)
+        response.success = True
+        return response
+
+    def _on_choose_action(self, request: ChooseAction.Request,
+                          response: ChooseAction.Response) -> ChooseAction.Response:
+        agent = self.agent
+        state = int(request.state)
+        for adviser in self.advisers:
+            adviser.mark()
+        try:
+            action = agent.act(state, self.advisers)
+        except ValueError as error:
+            response.success, response.error = False, str(error)
+            return response
+        decision = agent.last_decision
+        self._unavailable_run += sum(a.failed_since_mark for a in self.advisers)
+        response.success = True
+        response.action = int(action)
+        response.requested = bool(decision.requested)
+        response.accepted = int(decision.accepted)
+        if self.publish:
+            self._publish_step(int(request.iteration), state, action, decision)
+        return response
+
+    def _publish_step(self, iteration: int, state: int, action: int, decision) -> None:  # noqa: ANN001
+        agent = self.agent
+        advice = agent.advise(state)
+        self._preference_pub.publish(conversions.preference_message(
+            self.robot, self.run, iteration, state, advice, int(agent.learner.visits[state])))
+        relevance = agent.relevance()
+        self._event_pub.publish(conversions.advice_event_message(
+            self.robot, self.run, iteration, state, decision.requested, decision.polled,
+            decision.accepted_by, decision.unavailable,
+            [(a.name, relevance.get(a.name, 0.0)) for a in self.advisers], action))
+
+    def _on_end_run(self, request: EndRun.Request, response: EndRun.Response) -> EndRun.Response:
+        agent = self.agent
+        if request.run != self.run or agent.runs != request.run:
+            response.success = False
+            response.error = (f'end of run {request.run} requested; {self.robot} is in run '
+                              f'{self.run} with {agent.runs} runs completed')
+            return response
+        try:
+            agent.learn(int(request.state),
+                        float(request.reward) if request.has_reward else None,
+                        bool(request.terminal))
+        except ValueError as error:
+            response.success, response.error = False, str(error)
+            return response
+        stats = agent.end_run()
+        if self._write_checkpoints:
+            try:
+                self._save_checkpoint(agent)
+            except OSError as error:
+                response.success = False
+                response.error = f'checkpoint not written: {error}'
+                return response
+        response.success = True
+        response.steps = int(stats.steps)
+        response.requested_steps = int(stats.requested_steps)
+        response.accepted_steps = int(stats.accepted_steps)
+        response.total_reward = float(stats.total_reward)
+        if self.mechanism == 'preference':
+            response.advisers = [a.name for a in self.advisers]
+            response.relevance = [float(stats.relevance.get(a.name, 0.0))
+                                  for a in self.advisers]
+        response.unavailable_advice = int(self._unavailable_run)
+        return response
+
+    def _save_checkpoint(self, agent: RobotAgent) -> None:
+        trial_dir = self._trial_dir(self.trial)
+        trial_dir.mkdir(parents=True, exist_ok=True)
+        agent.save(self._checkpoint_path(self.trial, agent.runs))  # atomic (core checkpoint)
+        kept = sorted(trial_dir.glob(f'{self.robot}.after_*.ckpt'))
+        for old in kept[:-KEEP_CHECKPOINTS]:
+            old.unlink(missing_ok=True)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run one robot node until Ctrl-C or shutdown; exit code 2 on a bad parameter."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = RobotNode()
+        executor = MultiThreadedExecutor(num_threads=4)
+        executor.add_node(node)
+        executor.spin()
+    except ParameterError as error:
+        print(f'robot_node: refused to start: {error}', file=sys.stderr)
+        return EXIT_BAD_PARAMETER
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
+
+
+__all__ = ['RobotNode', 'main']

@@ -1,0 +1,36 @@
+"""The node parameter files agree with the core's defaults (no ROS graph needed)."""
+
+from __future__ import annotations
+
+import pytest
+import yaml
+
+from preference_advice_ros.config import config_dir
+
+pytest.importorskip('rclpy')
+
+from preference_advice_ros.nodes.robot_node import PARAMETERS, learning_specs  # noqa: E402
+
+
+def test_robot_node_yaml_equals_the_declared_defaults():
+    data = yaml.safe_load((config_dir() / 'robot_node.yaml').read_text())
+    params = data['/**/robot_node']['ros__parameters']
+    flat = {}
+    for key, value in params.items():
+        if isinstance(value, dict):
+            flat.update({f'{key}.{k}': v for k, v in value.items()})
+        else:
+            flat[key] = value
+    declared = {spec.name: spec.default for spec in (*PARAMETERS, *learning_specs())}
+    unknown = sorted(set(flat) - set(declared))
+    assert unknown == []
+    for key, value in flat.items():
+        assert value == declared[key], key
+    assert {s.name for s in learning_specs()} <= set(flat)
+
+
+def test_every_parameter_has_a_description_and_numbers_a_range():
+    for spec in (*PARAMETERS, *learning_specs()):
+        assert spec.description
+        if isinstance(spec.default, (int, float)) and not isinstance(spec.default, bool):
+            assert spec.low is not None and spec.high is not None, spec.name
