@@ -139,6 +139,9 @@ class Snapshot:
     """The run's starting layout (zone, obstacles, initial items and robots)."""
     terrain: tuple[float, float]
     """Centre of the rough terrain."""
+    rays: tuple[tuple[tuple[float | None, str | None], ...], ...]
+    """Per robot and ray (from -spacing to +spacing) at the last sensing: (distance from
+    the robot's centre, 'rigid' or 'terrain'), or (None, None) when the ray hit nothing."""
     config: ArenaConfig
     """The arena's parameters (sizes of everything)."""
 
@@ -228,6 +231,7 @@ class ForagingArena:
         self._effort = [0] * n
         self._reward_sum = [0.0] * n
         self._states = [0] * n
+        self._ray_hits: list[tuple] = [()] * n
         self._ox: list[float] = []
         self._oy: list[float] = []
         self._zx = self._zy = 0.0
@@ -510,6 +514,7 @@ class ForagingArena:
             if any(hit[0] == own for hit in ray_hits):
                 ray_hits = self._physics.cast_ignoring_item(
                     self._assign[i], starts[base:base + n_rays], ends[base:base + n_rays])
+            self._ray_hits[i] = ray_hits
             for hit in ray_hits:
                 body = hit[0]
                 if body < 0:
@@ -563,7 +568,15 @@ class ForagingArena:
             items=tuple((self._ix[k], self._iy[k]) for k in range(n)),
             assignment=tuple(self._assign), carrying=tuple(self._carrying),
             done=tuple(self._done), layout=self._layout, terrain=self._terrain,
+            rays=tuple(tuple(self._ray_report(hit) for hit in self._ray_hits[i])
+                       for i in range(n)),
             config=self.config)
+
+    def _ray_report(self, hit: tuple) -> tuple[float | None, str | None]:
+        if hit[0] < 0:
+            return (None, None)
+        kind = 'terrain' if self._kind[hit[0]] == _TERRAIN_BODY else 'rigid'
+        return (hit[2] * self._range, kind)
 
     def close(self) -> None:
         """Release the pybullet client (idempotent); the arena cannot be used afterwards."""

@@ -17,17 +17,32 @@ import numpy as np
 from preference_advice_ros.world.arena import ROBOT_TYPES, ForagingArena
 
 
-def _drive(arena: ForagingArena, actions: np.ndarray, seed: int) -> tuple[int, int, int, float]:
+def _drive(arena: ForagingArena, actions: np.ndarray, seed: int,
+           table: dict[str, list[float]] | None = None) -> tuple[int, int, int, float]:
     """Step through `actions` rows, resetting when a run ends.
+
+    Args:
+        arena: The arena to drive.
+        actions: One row of action ids per iteration (entries of done robots are skipped).
+        seed: Seed of the first run; run k uses seed + k.
+        table: The instrumented pass's call timings; the pybullet calls made by resets are
+            taken out of it again, so it holds the calls of steps only.
 
     Returns:
         (iterations, robot-steps, resets, seconds spent in reset).
     """
+
+    def reset(run_seed: int) -> float:
+        saved = {name: list(entry) for name, entry in (table or {}).items()}
+        t0 = time.perf_counter()
+        arena.reset(run_seed)
+        elapsed = time.perf_counter() - t0
+        for name, entry in (table or {}).items():
+            entry[:] = saved.get(name, [0.0, 0])
+        return elapsed
+
     run = 0
-    reset_time = 0.0
-    t0 = time.perf_counter()
-    arena.reset(seed)
-    reset_time += time.perf_counter() - t0
+    reset_time = reset(seed)
     robot_steps = 0
     n = arena.n_robots
     for row in actions.tolist():
@@ -37,9 +52,7 @@ def _drive(arena: ForagingArena, actions: np.ndarray, seed: int) -> tuple[int, i
         robot_steps += n - sum(done)
         if result.finished or result.truncated:
             run += 1
-            t0 = time.perf_counter()
-            arena.reset(seed + run)
-            reset_time += time.perf_counter() - t0
+            reset_time += reset(seed + run)
     return len(actions), robot_steps, run + 1, reset_time
 
 
@@ -91,7 +104,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         ph.move = _timed(table, 'resetBasePositionAndOrientation', ph.move)
         ph.park = _timed(table, 'resetBasePositionAndOrientation', ph.park)
         t0 = time.perf_counter()
-        _, _, _, reset_time2 = _drive(arena, actions, args.seed)
+        _, _, _, reset_time2 = _drive(arena, actions, args.seed, table)
         wall2 = time.perf_counter() - t0 - reset_time2
 
     print(f'robots: {" ".join(args.robots)}')
