@@ -5,7 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
-BLOCKER = '''
+BLOCKER = """
 import sys
 class Blocker:
     def find_spec(self, name, path=None, target=None):
@@ -29,7 +29,7 @@ except ImportError:
     print('rclpy blocked')
 bad = [m for m in sys.modules if m.split('.')[0] in ('rclpy', 'pybullet')]
 print('loaded', bad)
-'''
+"""
 
 
 def test_core_imports_without_rclpy_and_pybullet() -> None:
