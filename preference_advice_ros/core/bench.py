@@ -71,9 +71,9 @@ def run(calls: int = 2000, batches: int = 25, seed: int = 0) -> dict[str, float]
     mech = advisee.mechanism
     for index in range(0, len(mech.meta_q), 3):  # type: ignore[union-attr]
         mech.meta_q[index + ACCEPT] = 1e6  # type: ignore[union-attr]
+    advisee.begin_run()  # count polls of the accept-all measurement only
     results['advised_decision_3_advisers_accept_all_us'] = _median_us(act, calls, batches)
-    polled = advisee.polls / max(1, advisee.steps)
-    results['advisers_polled_per_step_accept_all'] = round(polled, 3)
+    results['advisers_polled_per_step_accept_all'] = advisee.polls / max(1, advisee.steps)
 
     plain = _team('none', seed, known)[0]
     plain.learner.q[cycle] = advisee.learner.q[cycle]
