@@ -73,6 +73,11 @@ def _fmt(value: float) -> str:
     return f'{value:.4g}'
 
 
+def _change(c: Comparison) -> str:
+    change = c.relative_change
+    return f'{change:+.1%}' if np.isfinite(change) else 'n/a'
+
+
 def _p(c: Comparison) -> str:
     return f'p = {c.p_value:.3g}' if np.isfinite(c.p_value) else 'p = n/a'
 
@@ -100,7 +105,7 @@ class Checker:
         holds = test.significant(self.alpha)
         evidence = (f'{stats.describe_window(span)}, {metric}: {a.spec.label} '
                     f'{_fmt(test.mean_a)} vs {b.spec.label} {_fmt(test.mean_b)} '
-                    f'({test.relative_change:+.1%}); Mann-Whitney U one-sided {_p(test)}, '
+                    f'({_change(test)}); Mann-Whitney U one-sided {_p(test)}, '
                     f'Welch t {_p(welch)}; {test.n_a} vs {test.n_b} trials')
         return ClaimResult(key, figure, statement, holds, evidence, [test, welch],
                            test.min_p >= self.alpha)
@@ -115,7 +120,7 @@ class Checker:
         holds = not test.significant(self.alpha)
         evidence = (f'{stats.describe_window(span)}, {metric}: {a.spec.label} '
                     f'{_fmt(test.mean_a)} vs {b.spec.label} {_fmt(test.mean_b)} '
-                    f'({test.relative_change:+.1%}); Mann-Whitney U two-sided {_p(test)} '
+                    f'({_change(test)}); Mann-Whitney U two-sided {_p(test)} '
                     f'(no difference found = holds); {test.n_a} vs {test.n_b} trials')
         return ClaimResult(key, figure, statement, holds, evidence, [test],
                            test.min_p >= self.alpha)
@@ -140,7 +145,7 @@ class Checker:
             how = 'one-sided, no reduction found = holds'
         evidence = (f'{stats.describe_window(span)}, std of {metric} across trials: '
                     f'{a.spec.label} {_fmt(test.mean_a)} vs {b.spec.label} '
-                    f'{_fmt(test.mean_b)} ({test.relative_change:+.1%}); Wilcoxon '
+                    f'{_fmt(test.mean_b)} ({_change(test)}); Wilcoxon '
                     f'signed-rank over {test.n_a} runs ({how}) {_p(test)}; '
                     f'{a.trials} vs {b.trials} trials')
         under = a.trials < 3 or b.trials < 3 or test.min_p >= self.alpha

@@ -90,6 +90,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
     options = SuiteOptions(settings, experiments, out, jobs, args.backend, stats_settings,
                            progress=True, argv=['experiments', *(argv or sys.argv[1:])])
+    return run_command(options)
+
+
+def run_command(options: SuiteOptions) -> int:
+    """Run the suite as the command does: messages on stderr, exit code 0 / 1 / 130."""
+    out = options.out
     try:
         result = run_suite(options)
     except SuiteInterrupted as stop:

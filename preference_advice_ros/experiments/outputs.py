@@ -101,7 +101,7 @@ def write_outputs(options: SuiteOptions, plan: Plan) -> list[Path]:
                                    trials)
             skill.spec = plan.experiments[3].condition('preference_advice')
             c['skill'] = skill
-        figs = draw_figures(number, out, c, options)
+        figs = sorted(draw_figures(number, out, c, options), key=lambda p: p.stem)
         files += figs
         checked = claims.check_experiment(number, c, options.stats)
         sections.append(report.Section(spec, c, figs, checked))

@@ -9,6 +9,7 @@ confidence band be computed from the smoothed trials.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -152,16 +153,19 @@ def _check(a: np.ndarray, b: np.ndarray, alternative: str) -> tuple[np.ndarray, 
 
 
 def mann_whitney(a: np.ndarray, b: np.ndarray, alternative: str = 'less') -> Comparison:
-    """Mann-Whitney U test of two independent samples (e.g. two conditions' trials).
-
-    scipy uses exact p-values for small samples without ties.
-    """
+    """Mann-Whitney U test of two independent samples (e.g. two conditions' trials)."""
     a, b = _check(a, b, alternative)
     if np.unique(np.concatenate([a, b])).size == 1:  # every value equal: no evidence
         return Comparison('Mann-Whitney U', alternative, math.nan, 1.0, float(a.mean()),
                           float(b.mean()), a.size, b.size, _min_p_mwu(a.size, b.size,
                                                                       alternative))
-    result = sps.mannwhitneyu(a, b, alternative=alternative)
+    # Exact p-values whenever there are no ties (cheap for trial counts like 15); scipy's
+    # 'auto' would switch to the normal approximation above 8 values per sample.
+    ties = np.unique(np.concatenate([a, b])).size < a.size + b.size
+    method = 'asymptotic' if ties or max(a.size, b.size) > 50 else 'exact'
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore', RuntimeWarning)
+        result = sps.mannwhitneyu(a, b, alternative=alternative, method=method)
     return Comparison('Mann-Whitney U', alternative, float(result.statistic),
                       float(result.pvalue), float(a.mean()), float(b.mean()), a.size, b.size,
                       _min_p_mwu(a.size, b.size, alternative))
@@ -179,7 +183,9 @@ def welch(a: np.ndarray, b: np.ndarray, alternative: str = 'less') -> Comparison
         p = math.nan if a.mean() != b.mean() else 1.0
         return Comparison('Welch t', alternative, math.nan, p, float(a.mean()),
                           float(b.mean()), a.size, b.size, 0.0)
-    result = sps.ttest_ind(a, b, equal_var=False, alternative=alternative)
+    with warnings.catch_warnings():  # nearly identical samples: scipy warns, p is still valid
+        warnings.simplefilter('ignore', RuntimeWarning)
+        result = sps.ttest_ind(a, b, equal_var=False, alternative=alternative)
     return Comparison('Welch t', alternative, float(result.statistic), float(result.pvalue),
                       float(a.mean()), float(b.mean()), a.size, b.size, 0.0)
 
@@ -199,7 +205,9 @@ def wilcoxon_paired(a: np.ndarray, b: np.ndarray, alternative: str = 'less') -> 
     if nonzero == 0:
         return Comparison('Wilcoxon signed-rank', alternative, math.nan, 1.0, float(a.mean()),
                           float(b.mean()), a.size, b.size, 1.0)
-    result = sps.wilcoxon(a, b, alternative=alternative, zero_method='wilcox')
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore', (RuntimeWarning, UserWarning))
+        result = sps.wilcoxon(a, b, alternative=alternative, zero_method='wilcox')
     return Comparison('Wilcoxon signed-rank', alternative, float(result.statistic),
                       float(result.pvalue), float(a.mean()), float(b.mean()), a.size, b.size,
                       min(1.0, min_p))

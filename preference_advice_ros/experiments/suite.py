@@ -256,6 +256,13 @@ class _Progress:
             self.bar.close()
 
 
+def _priority(job: jobs.ExpertJob | jobs.TrialJob) -> tuple[int, int, int]:
+    """Experts first (trials wait for them), then the longest trials first."""
+    if isinstance(job, jobs.ExpertJob):
+        return (0, 0, job.ident)
+    return (1, -job.cost(), job.ident)
+
+
 def _run_jobs(todo: list[jobs.ExpertJob | jobs.TrialJob], needs: dict[int, set[int]],
               n_jobs: int, progress: _Progress) -> int:
     """Run `todo` (dependencies first) and return the robot-steps computed.
@@ -268,23 +275,28 @@ def _run_jobs(todo: list[jobs.ExpertJob | jobs.TrialJob], needs: dict[int, set[i
         done = 0
         steps = 0
         try:
-            for job in todo:
+            for job in sorted(todo, key=_priority):
                 steps += jobs.execute(job, progress.update)['robot_steps']
                 done += 1
         except KeyboardInterrupt:
             raise SuiteInterrupted(done, total) from None
         return steps
 
-    context = multiprocessing.get_context('spawn')
+    workers = min(n_jobs, total)
+    context = multiprocessing.get_context('spawn')  # no inherited locks, threads or pybullet
     progress_queue = context.Queue()
-    pool = context.Pool(min(n_jobs, total), _init_worker, (progress_queue,))
-    waiting = list(todo)
+    pool = context.Pool(workers, _init_worker, (progress_queue,))
+    waiting = sorted(todo, key=_priority)
     finished: set[int] = set()
     running: dict[int, Any] = {}
     steps = 0
 
     def submit_ready() -> None:
+        # At most one job per worker is handed out, so that a job whose experts have just
+        # been trained can still overtake shorter ones (longest first, experts before all).
         for job in list(waiting):
+            if len(running) >= workers:
+                return
             if needs.get(job.ident, set()) <= finished:
                 waiting.remove(job)
                 running[job.ident] = pool.apply_async(_worker_execute, (job,))
@@ -305,6 +317,8 @@ def _run_jobs(todo: list[jobs.ExpertJob | jobs.TrialJob], needs: dict[int, set[i
                     del running[ident]
             if waiting:
                 submit_ready()
+                if not running:
+                    raise RuntimeError('jobs wait for experts that are not planned')
         try:  # the last runs' messages
             while True:
                 progress.update(*progress_queue.get_nowait())
