@@ -353,7 +353,11 @@ class ForagingArena:
             ValueError: Before changing anything, on a wrong number of actions, an invalid
                 action, an action for a done robot, or stepping without a running run.
         """
-        actions = self._check_actions(actions)
+        # Fast path: a list of valid ints with every robot active needs no copy.
+        if not (type(actions) is list and self._running and self._n_done == 0
+                and len(actions) == self.n_robots
+                and all(type(a) is int and 0 <= a < n_actions for a in actions)):
+            actions = self._check_actions(actions)
         n = self.n_robots
         xs, ys, hs, ixs, iys = self._x, self._y, self._h, self._ix, self._iy
         carrying, done, assign = self._carrying, self._done, self._assign
@@ -438,7 +442,7 @@ class ForagingArena:
         """Whether robot i's disc at (nx, ny) would overlap something that stops it."""
         r = self._r
         kinds, index = self._kind, self._index
-        for body in self._physics.overlapping(nx - r, ny - r, nx + r, ny + r):
+        for body, _ in self._physics.overlapping(nx - r, ny - r, nx + r, ny + r):
             kind = kinds[body]
             if kind == _WALL:
                 if nx < r or ny < r or nx > self._size - r or ny > self._size - r:
@@ -511,7 +515,12 @@ class ForagingArena:
             base = slot * n_rays
             ray_hits = hits[base:base + n_rays]
             own = self._item_bodies[self._assign[i]]
-            if any(hit[0] == own for hit in ray_hits):
+            for hit in ray_hits:
+                if hit[0] == own:
+                    break
+            else:
+                own = -1
+            if own >= 0:  # a ray's first hit is the robot's own item: look through it
                 ray_hits = self._physics.cast_ignoring_item(
                     self._assign[i], starts[base:base + n_rays], ends[base:base + n_rays])
             self._ray_hits[i] = ray_hits

@@ -90,9 +90,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     with ForagingArena(args.robots) as arena:
         _drive(arena, actions[: min(2000, len(actions))], args.seed)  # warm up
         t0 = time.perf_counter()
+        c0 = time.process_time()
         iterations, robot_steps, runs, reset_time = _drive(arena, actions, args.seed)
+        cpu = time.process_time() - c0
         wall = time.perf_counter() - t0
     step_time = wall - reset_time
+    cpu_step_time = max(cpu - reset_time * cpu / wall, 1e-9)  # resets are ~1 % anyway
 
     table: dict[str, list[float]] = {}
     with ForagingArena(args.robots) as arena:
@@ -114,6 +117,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f'robot_steps_per_s: {robot_steps / step_time:.0f}')
     print(f'us_per_robot_step: {1e6 * step_time / robot_steps:.2f}')
     print(f'us_per_arena_step: {1e6 * step_time / iterations:.2f}')
+    print(f'cpu_robot_steps_per_s: {robot_steps / cpu_step_time:.0f}')
+    print(f'cpu_us_per_robot_step: {1e6 * cpu_step_time / robot_steps:.2f}')
     print(f'ms_per_reset: {1e3 * reset_time / runs:.3f}')
     pybullet_total = 0.0
     for name, (seconds, calls) in sorted(table.items()):
@@ -123,5 +128,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f'{name}_share: {seconds / wall2:.3f}')
     print(f'pybullet_share: {pybullet_total / wall2:.3f}')
     print(f'python_share: {1.0 - pybullet_total / wall2:.3f}')
-    print('note: shares come from the instrumented pass (timer overhead included in pybullet)')
+    print('note: wall-clock rates suffer from other load on the machine, cpu_* rates less; '
+          'shares come from a second, instrumented pass (timer overhead counts as pybullet)')
     return 0

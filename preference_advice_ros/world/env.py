@@ -12,7 +12,6 @@ from fresh entropy, as in Gymnasium).
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Sequence
 from typing import Any
 
@@ -52,14 +51,12 @@ class ForagingParallelEnv(ParallelEnv):
         self.action_spaces = self._action_spaces
         self._seeds: np.random.Generator | None = None
 
-    @functools.cache  # noqa: B019 - PettingZoo wants the same object back
     def observation_space(self, agent: str) -> spaces.Space:
-        """The agent's observation space (`Discrete(n_states)`)."""
+        """The agent's observation space (`Discrete(n_states)`), the same object each time."""
         return self._observation_spaces[agent]
 
-    @functools.cache  # noqa: B019 - PettingZoo wants the same object back
     def action_space(self, agent: str) -> spaces.Space:
-        """The agent's action space (`Discrete(4)`)."""
+        """The agent's action space (`Discrete(4)`), the same object each time (seeding)."""
         return self._action_spaces[agent]
 
     def reset(self, seed: int | None = None,

@@ -114,16 +114,14 @@ class PhysicsWorld:
                                           physicsClientId=self._client)
 
     def overlapping(self, x_min: float, y_min: float, x_max: float,
-                    y_max: float) -> tuple[int, ...]:
-        """Body ids whose bounding boxes (with Bullet's margin) overlap an axis-aligned box.
+                    y_max: float) -> tuple[tuple[int, int], ...]:
+        """(body id, link) pairs whose bounding boxes overlap an axis-aligned box.
 
-        This is a conservative broad phase; callers make the exact test.
+        Bounding boxes include Bullet's margin: this is a conservative broad phase and the
+        caller makes the exact test.
         """
-        found = p.getOverlappingObjects((x_min, y_min, 0.0), (x_max, y_max, BODY_HEIGHT),
-                                        physicsClientId=self._client)
-        if not found:
-            return ()
-        return tuple(body for body, _ in found)
+        return p.getOverlappingObjects((x_min, y_min, 0.0), (x_max, y_max, BODY_HEIGHT),
+                                       physicsClientId=self._client) or ()
 
     def cast(self, starts: list[tuple[float, float, float]],
              ends: list[tuple[float, float, float]]) -> tuple[tuple, ...]:
