@@ -13,6 +13,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/BeginRun.srv"
   "srv/ChooseAction.srv"
   "srv/ConfigureRobot.srv"
+  "srv/ConfigureWorld.srv"
   "srv/EndRun.srv"
   "srv/GetExchangeStats.srv"
   "srv/LearnStep.srv"

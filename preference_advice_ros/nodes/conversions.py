@@ -83,13 +83,13 @@ def arena_state_message(run: int, iteration: int, robot_types: Sequence[str],
                         snapshot) -> ArenaState:  # noqa: ANN001
     """The arena's poses and items from `ForagingArena.snapshot()`."""
     robots = snapshot.robots
-    items = snapshot.items
+    items = [snapshot.items[k] for k in snapshot.assignment]  # item i = robot i's item
     return ArenaState(
         run=run, iteration=iteration, robot_types=list(robot_types),
-        robot_x=[float(r.x) for r in robots], robot_y=[float(r.y) for r in robots],
-        robot_heading=[float(r.heading) for r in robots],
-        carrying=[bool(r.carrying) for r in robots], done=[bool(r.done) for r in robots],
-        item_x=[float(i.x) for i in items], item_y=[float(i.y) for i in items])
+        robot_x=[float(r[0]) for r in robots], robot_y=[float(r[1]) for r in robots],
+        robot_heading=[float(r[2]) for r in robots],
+        carrying=[bool(c) for c in snapshot.carrying], done=[bool(d) for d in snapshot.done],
+        item_x=[float(i[0]) for i in items], item_y=[float(i[1]) for i in items])
 
 
 def run_metrics_message(experiment: int, condition: str, trial: int, run: int,

@@ -1,0 +1,504 @@
+"""The ROS backend of the experiment runner: the runner's `Team` and `World` over the graph.
+
+`make_team_and_world(spec)` is registered with the runner as backend `ros`
+(`experiments/backends.py`), so `preference-advice experiments --backend ros` drives the same
+lockstep loop as the embedded backend, with every robot and the world in their own
+processes. Two modes:
+
+* attached (the coordinator node, `preference-advice team`): the robots and the world are
+  already running under a namespace prefix; `attach(...)` makes every trial use them.
+* standalone (`preference-advice experiments --backend ros` alone): every trial starts its own
+  world and robot processes under a fresh prefix and stops them when it ends.
+
+Virtual experts (experiments 3-5) are robot_node processes started for the trial under
+<prefix>/experts/robot_<k>, loaded frozen from the runner's checkpoints.
+
+Faults. Every call has a timeout. When a robot or the world fails in the middle of a run
+(killed, hung), the team waits for it to come back (a launcher respawns it, or a person
+does), rolls every robot back to its checkpoint after the last completed run, and replays the
+current run from its journal: the inputs of every phase so far, checking that every replayed
+action equals the recorded one. The run then continues where it stopped, with the same
+results as without the fault, so no completed run is lost or counted twice.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import os
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from preference_advice_interfaces.msg import RunMetrics
+from preference_advice_interfaces.srv import (
+    BeginRun,
+    ChooseAction,
+    ConfigureRobot,
+    ConfigureWorld,
+    EndRun,
+    LearnStep,
+    ResetWorld,
+    StepWorld,
+)
+
+from preference_advice_ros.experiments.loop import make_record
+from preference_advice_ros.experiments.protocols import RobotRun, TeamSpec
+from preference_advice_ros.nodes import conversions
+from preference_advice_ros.nodes.graph import CallError, GraphClient, ensure_init
+from preference_advice_ros.nodes.processes import (
+    NODE_MODULES,
+    NodeProcess,
+    robot_process,
+    ros_args,
+    stop_all,
+)
+
+_log = logging.getLogger(__name__)
+
+#: Environment variable with the namespace prefix of a running team to attach to ('' = /).
+ATTACH_ENV = 'PREFERENCE_ADVICE_ROS_ATTACH'
+
+
+@dataclass
+class Timeouts:
+    """How long the coordinator waits (seconds).
+
+    Attributes:
+        call: One lockstep call (includes a robot's advice round trips).
+        checkpoint: end_run, which writes the checkpoint (12.5 MB per robot).
+        start: Nodes coming up on the graph at a trial's start.
+        recover: A failed robot or world coming back before the trial is given up.
+    """
+
+    call: float = 10.0
+    checkpoint: float = 60.0
+    start: float = 60.0
+    recover: float = 120.0
+
+
+class _Graph:
+    """What a trial's team and world share: the client node, names, the metrics topic."""
+
+    def __init__(self, prefix: str, graph: GraphClient, owns_rclpy: bool,
+                 metrics_topic: str = 'run_metrics') -> None:
+        self.prefix = prefix.rstrip('/')
+        self.client = graph
+        self.owns_rclpy = owns_rclpy
+        self.metrics = graph.node.create_publisher(RunMetrics, f'{self.prefix}/{metrics_topic}',
+                                                   10)
+
+
+_ATTACHED: dict[str, Any] = {}
+
+
+def attach(graph: GraphClient, prefix: str = '', timeouts: Timeouts | None = None,
+           respawn_experts: bool = True) -> None:
+    """Make every following trial use the running team under `prefix` through `graph`."""
+    _ATTACHED.update(graph=_Graph(prefix, graph, owns_rclpy=False),
+                     timeouts=timeouts or Timeouts())
+
+
+def detach() -> None:
+    """Undo `attach`."""
+    _ATTACHED.clear()
+
+
+def _expert_namespace(prefix: str, k: int) -> str:
+    return f'{prefix}/experts/robot_{k}'
+
+
+class RosWorld:
+    """The runner's `World` over the world node's services (with replay after a crash)."""
+
+    def __init__(self, graph: _Graph, robot_types: Sequence[str], max_iterations: int,
+                 timeouts: Timeouts) -> None:
+        """Configure the world node for the team.
+
+        Raises:
+            CallError: If the world node is not there or refuses.
+        """
+        self._graph = graph
+        self._call = graph.client.call
+        self._base = f'{graph.prefix}/world'
+        self._robot_types = list(robot_types)
+        self._max_iterations = int(max_iterations)
+        self._timeouts = timeouts
+        self._seed: int | None = None
+        self._run = 0
+        self._journal: list[list[int]] = []
+        self._last: StepWorld.Response | None = None
+        missing = graph.client.wait_for([(ConfigureWorld, f'{self._base}/configure')],
+                                        timeouts.start)
+        if missing:
+            raise CallError(missing[0], f'the world node is not on the graph after '
+                                        f'{timeouts.start:g} s')
+        self._configure()
+        self.n_states, self.n_actions = self._n_states, self._n_actions
+
+    def _configure(self) -> None:
+        response = self._call(ConfigureWorld, f'{self._base}/configure', ConfigureWorld.Request(
+            robot_types=self._robot_types, max_iterations=self._max_iterations),
+            self._timeouts.call)
+        self._n_states, self._n_actions = int(response.n_states), int(response.n_actions)
+
+    def reset(self, seed: int, run: int | None = None) -> list[int]:
+        """Start a run from its layout seed."""
+        if run is None:
+            run = self._run + 1 if self._seed is not None else 0
+        self._seed, self._run, self._journal = int(seed), run, []
+        return list(self._guarded(lambda: self._reset()).states)
+
+    def _reset(self) -> ResetWorld.Response:
+        return self._call(ResetWorld, f'{self._base}/reset',
+                          ResetWorld.Request(seed=self._seed, run=self._run),
+                          self._timeouts.call)
+
+    def step(self, actions: Sequence[int | None]) -> StepWorld.Response:
+        """Apply one action per robot (None where done)."""
+        wire = conversions.actions_to_wire(actions)
+        response = self._guarded(lambda: self._step(wire))
+        self._journal.append(wire)
+        self._last = response
+        return response
+
+    def _step(self, wire: list[int]) -> StepWorld.Response:
+        return self._call(StepWorld, f'{self._base}/step', StepWorld.Request(actions=wire),
+                          self._timeouts.call)
+
+    def _guarded(self, action):  # noqa: ANN001, ANN202
+        try:
+            return action()
+        except CallError as error:
+            _log.warning('world failed (%s); waiting for it to come back', error)
+        deadline = time.monotonic() + self._timeouts.recover
+        while True:
+            try:
+                self._configure()
+                self._reset()
+                for wire in self._journal:  # the arena is deterministic: replay the run
+                    self._step(wire)
+                result = action()
+                _log.warning('world recovered; run %d replayed to iteration %d', self._run,
+                             len(self._journal))
+                return result
+            except CallError as error:
+                if time.monotonic() >= deadline:
+                    raise CallError(error.service, f'the world did not recover within '
+                                                   f'{self._timeouts.recover:g} s') from None
+                time.sleep(0.2)
+
+    def metrics(self) -> Any:
+        """Iterations, effort per robot and reward per robot of the run so far."""
+        last = self._last
+
+        @dataclass(frozen=True)
+        class _Metrics:
+            iterations: int
+            effort: tuple[int, ...]
+            reward: tuple[float, ...]
+
+        if last is None:
+            n = len(self._robot_types)
+            return _Metrics(0, (0,) * n, (0.0,) * n)
+        return _Metrics(int(last.iteration), tuple(int(e) for e in last.effort),
+                        tuple(float(r) for r in last.total_reward))
+
+    def close(self) -> None:
+        """Nothing to release: the world node stays up (it belongs to the graph)."""
+
+
+class RosTeam:
+    """The runner's `Team` over robot nodes' lockstep services, with crash recovery."""
+
+    def __init__(self, graph: _Graph, spec: TeamSpec, timeouts: Timeouts,
+                 expert_namespaces: Sequence[str]) -> None:
+        """Configure every robot (and expert) for the trial.
+
+        Raises:
+            CallError: If a robot is missing or refuses its configuration.
+        """
+        self._graph = graph
+        self._client = graph.client
+        self._spec = spec
+        self._timeouts = timeouts
+        self.names = tuple(r.name for r in spec.robots)
+        prefix = graph.prefix
+        self._ns = [f'{prefix}/{name}' for name in self.names]
+        where = dict(zip(self.names, self._ns, strict=True))
+        for expert, namespace in zip(spec.experts, expert_namespaces, strict=True):
+            where[expert.name] = namespace
+        self._where = where
+        self._expert_ns = list(expert_namespaces)
+        exp, condition, trial = spec.key
+        self._trial = f'exp{exp}.{condition}.t{trial}'
+        self._has_advice = any(r.mechanism != 'none' for r in spec.robots)
+        self._run = 0
+        self._completed = 0
+        self._journal: list[tuple[str, Any, Any]] = []
+        self._delivered = [False] * len(self.names)  # terminal learn already sent
+        self.unavailable = 0
+        self.world: RosWorld | None = None
+        services = [(ConfigureRobot, f'{ns}/configure') for ns in (*self._ns, *self._expert_ns)]
+        missing = self._client.wait_for(services, timeouts.start)
+        if missing:
+            raise CallError(missing[0], f'robot not on the graph after {timeouts.start:g} s')
+        self._configure(restore_runs=-1)
+
+    # --- configuration and recovery -------------------------------------------------------
+
+    def _requests(self, restore_runs: int) -> list[tuple[str, ConfigureRobot.Request]]:
+        calls = []
+        team = list(self.names)
+        for robot, ns in zip(self._spec.robots, self._ns, strict=True):
+            calls.append((f'{ns}/configure', ConfigureRobot.Request(
+                trial=self._trial, robot_type=robot.robot_type, mechanism=robot.mechanism,
+                seed=int(robot.seed), advisers=list(robot.advisers),
+                adviser_namespaces=[self._where[a] for a in robot.advisers], team=team,
+                frozen=False, load='', restore_runs=restore_runs)))
+        for expert, ns in zip(self._spec.experts, self._expert_ns, strict=True):
+            calls.append((f'{ns}/configure', ConfigureRobot.Request(
+                trial=self._trial, robot_type=expert.robot_type, mechanism='none',
+                seed=int(expert.seed), advisers=[], adviser_namespaces=[], team=team,
+                frozen=True, load=str(expert.path), restore_runs=-1)))
+        return calls
+
+    def _configure(self, restore_runs: int) -> None:
+        responses = self._client.call_many(ConfigureRobot, self._requests(restore_runs),
+                                           self._timeouts.checkpoint)
+        for response, (service, _) in zip(responses, self._requests(restore_runs),
+                                          strict=False):
+            if restore_runs >= 0 and not service.startswith(tuple(self._expert_ns)) \
+                    and response.completed_runs != restore_runs:
+                raise CallError(service, f'restored {response.completed_runs} runs, '
+                                         f'expected {restore_runs}')
+
+    def _recover(self, error: CallError) -> None:
+        """Wait for the failed robot, roll every robot back, replay the current run."""
+        _log.warning('%s failed in run %d (%s); waiting up to %g s for it to come back',
+                     error.service, self._run, error.reason, self._timeouts.recover)
+        deadline = time.monotonic() + self._timeouts.recover
+        while True:
+            try:
+                self._configure(restore_runs=self._completed)
+                self._replay()
+                _log.warning('team recovered: rolled back to the end of run %d and replayed '
+                             '%d phases of run %d', self._completed - 1, len(self._journal),
+                             self._run)
+                return
+            except CallError as again:
+                if time.monotonic() >= deadline:
+                    raise CallError(again.service, f'the team did not recover within '
+                                                   f'{self._timeouts.recover:g} s: '
+                                                   f'{again.reason}') from None
+                time.sleep(0.25)
+
+    def _replay(self) -> None:
+        journal = self._journal
+        self._journal = []
+        delivered = self._delivered
+        self._delivered = [False] * len(self.names)
+        try:
+            for phase, args, expected in journal:
+                if phase == 'begin':
+                    self._begin(*args)
+                elif phase == 'learn':
+                    self._learn(*args)
+                elif phase == 'act':
+                    actions = self._act(*args)
+                    if actions != expected:
+                        raise RuntimeError(
+                            f'replay of run {self._run} diverged: actions {actions}, '
+                            f'recorded {expected}')
+                self._journal.append((phase, args, expected))
+        finally:
+            if len(self._journal) != len(journal):
+                self._journal = journal
+                self._delivered = delivered
+
+    def _guarded(self, phase: str, args: tuple, call):  # noqa: ANN001, ANN202
+        while True:
+            try:
+                result = call(*args)
+                break
+            except CallError as error:
+                self._recover(error)
+        if phase != 'end':
+            self._journal.append((phase, args, result))
+        return result
+
+    # --- the Team protocol ------------------------------------------------------------
+
+    def begin_run(self, run: int) -> None:
+        """Tell every robot that run `run` starts (they check it against their checkpoints)."""
+        self._run = int(run)
+        self._journal = []
+        self._delivered = [False] * len(self.names)
+        self._guarded('begin', (int(run),), self._begin)
+
+    def _begin(self, run: int) -> None:
+        self._client.call_many(BeginRun, [(f'{ns}/begin_run', BeginRun.Request(run=run))
+                                          for ns in self._ns], self._timeouts.call * 2)
+
+    def learn(self, states: Sequence[int], rewards: Sequence[float],
+              done: Sequence[bool]) -> None:
+        """Learn phase on every robot at once (each only touches itself)."""
+        self._guarded('learn', (list(states), list(rewards), list(done)), self._learn)
+
+    def _learn(self, states: list[int], rewards: list[float], done: list[bool]) -> None:
+        calls = []
+        delivered = self._delivered
+        for i, ns in enumerate(self._ns):
+            if done[i] and delivered[i]:
+                continue  # learn(state, reward, terminal) with nothing pending is a no-op
+            calls.append((f'{ns}/learn', LearnStep.Request(
+                iteration=0, state=int(states[i]), has_reward=True, reward=float(rewards[i]),
+                terminal=bool(done[i]))))
+        if calls:
+            self._client.call_many(LearnStep, calls, self._timeouts.call)
+        self._delivered = [d for d in done]
+
+    def act(self, states: Sequence[int], done: Sequence[bool]) -> list[int | None]:
+        """Act phase on every active robot at once (advisers are only read)."""
+        return self._guarded('act', (list(states), list(done)), self._act)
+
+    def _act(self, states: list[int], done: list[bool]) -> list[int | None]:
+        active = [i for i, d in enumerate(done) if not d]
+        iteration = 0 if self.world is None else len(self.world._journal)
+        responses = self._client.call_many(ChooseAction, [
+            (f'{self._ns[i]}/choose_action',
+             ChooseAction.Request(iteration=iteration, state=int(states[i])))
+            for i in active], self._timeouts.call)
+        actions: list[int | None] = [None] * len(done)
+        for i, response in zip(active, responses, strict=True):
+            actions[i] = int(response.action)
+        return actions
+
+    def end_run(self, states: Sequence[int], rewards: Sequence[float],
+                done: Sequence[bool]) -> list[RobotRun]:
+        """Final learn, statistics and checkpoint of every robot; publishes RunMetrics."""
+        responses = self._guarded('end', (list(states), list(rewards), list(done)),
+                                  self._end)
+        self._completed = self._run + 1
+        runs = [conversions.robot_run_from_end(r) for r in responses]
+        unavailable = sum(int(r.unavailable_advice) for r in responses)
+        self.unavailable += unavailable
+        if unavailable:
+            _log.warning('run %d of %s: %d advice requests went unanswered (adviser '
+                         'unavailable); this run differs from the embedded backend',
+                         self._run, self._trial, unavailable)
+        if self.world is not None:
+            self._publish(runs)
+        return runs
+
+    def _end(self, states: list[int], rewards: list[float], done: list[bool]) -> list[Any]:
+        return self._client.call_many(EndRun, [
+            (f'{ns}/end_run', EndRun.Request(run=self._run, state=int(states[i]),
+                                             has_reward=True, reward=float(rewards[i]),
+                                             terminal=bool(done[i])))
+            for i, ns in enumerate(self._ns)], self._timeouts.checkpoint)
+
+    def _publish(self, runs: list[RobotRun]) -> None:
+        metrics = self.world.metrics()
+        try:
+            record = make_record(metrics.iterations, metrics.effort, metrics.reward, runs,
+                                 self.names, self._has_advice)
+        except RuntimeError:
+            return
+        exp, condition, trial = self._spec.key
+        self._graph.metrics.publish(conversions.run_metrics_message(
+            int(exp), str(condition), int(trial), self._run, record))
+
+    def close(self) -> None:
+        """Nothing to release here; the backend stops what it started."""
+
+
+class _Trial:
+    """A team and world plus whatever processes this trial started (stopped at close)."""
+
+    def __init__(self, team: RosTeam, world: RosWorld, processes: list[NodeProcess],
+                 graph: _Graph) -> None:
+        self.team, self.world = team, world
+        self._processes = processes
+        self._graph = graph
+        self._closed = False
+        team_close, world_close = team.close, world.close
+
+        def close_team() -> None:
+            team_close()
+            self._close()
+
+        def close_world() -> None:
+            world_close()
+            self._close()
+
+        team.close = close_team  # type: ignore[method-assign]
+        world.close = close_world  # type: ignore[method-assign]
+
+    def _close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        stop_all(self._processes)
+        if self._graph.owns_rclpy:
+            self._graph.client.close()
+            import rclpy
+
+            rclpy.try_shutdown()
+
+
+_COUNTER = itertools.count()
+
+
+def _start_experts(spec: TeamSpec, prefix: str, sink: Any) -> tuple[list[NodeProcess],
+                                                                    list[str]]:
+    processes, namespaces = [], []
+    for k, expert in enumerate(spec.experts):
+        ns = _expert_namespace(prefix, k)
+        processes.append(NodeProcess(
+            f'expert_{k}', NODE_MODULES['robot_node'],
+            ros_args(ns, {'robot_id': k, 'robot_type': expert.robot_type,
+                          'mechanism': 'none', 'team_size': max(1, len(spec.robots)),
+                          'frozen': True, 'publish': False}), sink=sink))
+        namespaces.append(ns)
+    return processes, namespaces
+
+
+def make_team_and_world(spec: TeamSpec) -> tuple[RosTeam, RosWorld]:
+    """The runner's backend factory for `ros` (see the module docstring)."""
+    sink = None if os.environ.get('PREFERENCE_ADVICE_ROS_QUIET', '') in ('', '0') \
+        else open(os.devnull, 'w')  # noqa: SIM115
+    processes: list[NodeProcess] = []
+    if _ATTACHED:
+        graph, timeouts = _ATTACHED['graph'], _ATTACHED['timeouts']
+    elif ATTACH_ENV in os.environ:
+        owns = ensure_init()
+        graph = _Graph(os.environ[ATTACH_ENV], GraphClient(f'coordinator_{os.getpid()}'),
+                       owns_rclpy=owns)
+        _ATTACHED.update(graph=graph, timeouts=Timeouts())
+        timeouts = _ATTACHED['timeouts']
+    else:
+        owns = ensure_init()
+        prefix = f'/pa{os.getpid()}_{next(_COUNTER)}'
+        graph = _Graph(prefix, GraphClient(f'coordinator_{os.getpid()}'), owns_rclpy=owns)
+        timeouts = Timeouts()
+        processes.append(NodeProcess('world', NODE_MODULES['world_node'], ros_args(
+            prefix, {'robot_types': list(spec.robot_types),
+                     'max_iterations': spec.max_iterations, 'publish_every': 0}), sink=sink))
+        for i, robot in enumerate(spec.robots):
+            processes.append(robot_process(
+                i, robot.robot_type, namespace_prefix=prefix, sink=sink,
+                params={'team_size': len(spec.robots), 'mechanism': robot.mechanism,
+                        'publish': False}))
+    try:
+        experts, expert_ns = _start_experts(spec, graph.prefix, sink)
+        processes += experts
+        world = RosWorld(graph, spec.robot_types, spec.max_iterations, timeouts)
+        team = RosTeam(graph, spec, timeouts, expert_ns)
+        team.world = world
+    except BaseException:
+        stop_all(processes)
+        raise
+    trial = _Trial(team, world, processes, graph)
+    return trial.team, trial.world

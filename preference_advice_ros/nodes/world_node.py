@@ -1,0 +1,185 @@
+"""world_node: the pybullet foraging arena behind reset and step services.
+
+    ros2 run preference_advice_ros world_node --ros-args --params-file config/world_node.yaml
+
+Services:
+    world/configure  ConfigureWorld  build the arena for a team (robot types, iteration cap)
+    world/reset      ResetWorld      start a run from a layout seed; initial states
+    world/step       StepWorld       apply one action per robot (-1: done), in robot order
+Topic:
+    world/arena_state  ArenaState    poses, headings, items, carried / done flags after every
+                                     reset and step (every `publish_every` steps)
+
+A thin adapter over `ForagingArena` built exactly as the embedded runner builds it
+(`experiments.backends.make_arena`), so the same seed gives the same run bit for bit.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import rclpy
+from preference_advice_interfaces.msg import ArenaState
+from preference_advice_interfaces.srv import ConfigureWorld, ResetWorld, StepWorld
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from preference_advice_ros.experiments.backends import make_arena
+from preference_advice_ros.nodes import conversions
+from preference_advice_ros.nodes.handlers import ROBOT_TYPES, check_robot_type
+from preference_advice_ros.nodes.parameters import (
+    EXIT_BAD_PARAMETER,
+    ParameterError,
+    Spec,
+    declare,
+)
+
+PARAMETERS = (
+    Spec('robot_types', ['S-NR', 'S-NR', 'S-NR', 'S-NR'], 'One robot type per robot, in '
+         'robot order (the arena built at start; a coordinator may configure another).'),
+    Spec('max_iterations', 4000, 'Iterations after which a run is truncated (paper: 4000).',
+         1, 1_000_000),
+    Spec('publish_every', 1, 'Publish arena_state after every n-th step (0: only at reset).',
+         0, 1_000_000),
+)
+
+
+class WorldNode(Node):
+    """The arena of one team: configure, reset, step; publishes the arena state."""
+
+    def __init__(self) -> None:
+        """Declare and check the parameters, build the arena, create the services.
+
+        Raises:
+            ParameterError: If a parameter is out of range or a robot type is unknown.
+        """
+        super().__init__('world_node')
+        values = declare(self, PARAMETERS)
+        for robot_type in values['robot_types']:
+            error = check_robot_type(robot_type)
+            if error:
+                raise ParameterError(self.get_fully_qualified_name(), 'robot_types', error)
+        self.publish_every = int(values['publish_every'])
+        self.arena = None
+        self.run = 0
+        error = self._build(list(values['robot_types']), int(values['max_iterations']))
+        if error:
+            raise ParameterError(self.get_fully_qualified_name(), 'robot_types', error)
+        self._state_pub = self.create_publisher(ArenaState, 'world/arena_state', 10)
+        self.create_service(ConfigureWorld, 'world/configure', self._on_configure)
+        self.create_service(ResetWorld, 'world/reset', self._on_reset)
+        self.create_service(StepWorld, 'world/step', self._on_step)
+        self.get_logger().info(
+            f'world ready: {len(self.robot_types)} robots ({" ".join(self.robot_types)}), '
+            f'cap {self.max_iterations} iterations')
+
+    def _build(self, robot_types: list[str], max_iterations: int) -> str:
+        if not robot_types:
+            return 'no robot types given'
+        for robot_type in robot_types:
+            error = check_robot_type(robot_type)
+            if error:
+                return error
+        try:
+            arena = make_arena(robot_types, max_iterations)
+        except ValueError as error:
+            return str(error)
+        if self.arena is not None:
+            self.arena.close()
+        self.arena = arena
+        self.robot_types = tuple(robot_types)
+        self.max_iterations = max_iterations
+        return ''
+
+    def _publish(self) -> None:
+        self._state_pub.publish(conversions.arena_state_message(
+            self.run, self.arena.iteration, self.robot_types, self.arena.snapshot()))
+
+    def _on_configure(self, request: ConfigureWorld.Request,
+                      response: ConfigureWorld.Response) -> ConfigureWorld.Response:
+        if request.max_iterations < 1:
+            error = f'max_iterations must be >= 1, got {request.max_iterations}'
+        else:
+            error = self._build(list(request.robot_types), int(request.max_iterations))
+        response.success = not error
+        response.error = error
+        if not error:
+            response.n_states = int(self.arena.n_states)
+            response.n_actions = int(self.arena.n_actions)
+            self.get_logger().info(f'configured: {" ".join(self.robot_types)}, cap '
+                                   f'{self.max_iterations}')
+        return response
+
+    def _on_reset(self, request: ResetWorld.Request,
+                  response: ResetWorld.Response) -> ResetWorld.Response:
+        try:
+            states = self.arena.reset(int(request.seed))
+        except ValueError as error:
+            response.success, response.error = False, f'reset refused: {error}'
+            return response
+        self.run = int(request.run)
+        response.success = True
+        response.states = [int(s) for s in states]
+        self._publish()
+        return response
+
+    def _on_step(self, request: StepWorld.Request,
+                 response: StepWorld.Response) -> StepWorld.Response:
+        actions = list(request.actions)
+        if len(actions) != len(self.robot_types):
+            response.success = False
+            response.error = (f'{len(actions)} actions for {len(self.robot_types)} robots')
+            return response
+        bad = [a for a in actions if not (a == conversions.NO_ACTION or 0 <= a < 4)]
+        if bad:
+            response.success = False
+            response.error = (f'action {bad[0]} is not -1 (done) or 0..3 '
+                              f'({", ".join(ROBOT_ACTIONS)})')
+            return response
+        try:
+            result = self.arena.step(conversions.actions_from_wire(actions))
+        except (ValueError, RuntimeError) as error:
+            response.success, response.error = False, f'step refused: {error}'
+            return response
+        conversions.fill_step_response(response, result, self.arena.metrics())
+        every = self.publish_every
+        if every and (result.iteration % every == 0 or result.finished or result.truncated):
+            self._publish()
+        return response
+
+    def destroy_node(self) -> None:
+        """Release the physics client too."""
+        if self.arena is not None:
+            self.arena.close()
+        super().destroy_node()
+
+
+ROBOT_ACTIONS = ('0 move_forward', '1 rotate_left', '2 rotate_right', '3 interact')
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the world node until Ctrl-C or shutdown; exit code 2 on a bad parameter."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = WorldNode()
+        executor = SingleThreadedExecutor()  # one call at a time: the arena is sequential
+        executor.add_node(node)
+        executor.spin()
+    except ParameterError as error:
+        print(f'world_node: refused to start: {error}', file=sys.stderr)
+        return EXIT_BAD_PARAMETER
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
+
+
+__all__ = ['ROBOT_TYPES', 'WorldNode', 'main']
