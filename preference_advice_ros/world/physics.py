@@ -15,6 +15,11 @@ each is seen as exactly its disc. Overlap queries look at z in [0, `BODY_HEIGHT`
 in use in a run are parked far below, out of every query.
 A ray that starts inside a body does not report it (Bullet's convex ray test): that is how a
 robot's own body, the item it carries and the terrain under a rugged robot stay unseen.
+
+Bullet's ray test against round shapes is iterative (GJK): hit distances agree with the exact
+circle intersection to about 3e-5 m typically and 2e-3 m at the 99th percentile, up to about
+1 cm for grazing rays. It is deterministic: the same poses give the same bits, whatever the
+history of the world.
 """
 
 from __future__ import annotations
