@@ -383,6 +383,7 @@ class ForagingArena:
                     ys[i] = ny
                     move(self._robot_bodies[i], nx, ny)
                     k = assign[i]
+                    returned = False
                     if was_carrying:
                         ixs[k] = nx
                         iys[k] = ny
@@ -390,12 +391,13 @@ class ForagingArena:
                         d1 = _hypot(nx - zx, ny - zy)
                         gain = _hypot(x - zx, y - zy) - d1
                         if d1 <= self._return_r:
+                            returned = True
                             reward = r_returned
                             self._drop(i)
                     else:
                         ix, iy = ixs[k], iys[k]
                         gain = _hypot(x - ix, y - iy) - _hypot(nx - ix, ny - iy)
-                    if reward != r_returned:
+                    if not returned:  # Table 1's order: returned, then movement
                         delta_d = self._delta_d[i]
                         if gain >= delta_d:
                             reward = r_closer

@@ -423,3 +423,17 @@ def test_metrics_and_snapshot(make_arena):
     snap = arena.snapshot()
     assert snap.robot_types == ('S-NR', 'F-NR', 'S-R', 'F-R') and snap.iteration == 300
     assert len(snap.robots) == len(snap.items) == 4 and sorted(snap.assignment) == [0, 1, 2, 3]
+
+
+def test_rewards_come_from_the_config(make_arena):
+    config = ArenaConfig(reward_returned=1.0, reward_closer=7.0, reward_farther=-2.0,
+                         reward_otherwise=1.0)
+    arena = make_arena(['S-NR'], config)
+    scene(arena, [(2.0, 2.0, 0.0)], items=[(4.0, 2.0)])
+    assert arena.step([MOVE_FORWARD]).rewards == [7.0]
+    scene(arena, [(2.0, 2.0, PI)], items=[(4.0, 2.0)])
+    assert arena.step([MOVE_FORWARD]).rewards == [-2.0]
+    scene(arena, [(2.0, 6.9, PI / 2)], items=[(2.0, 6.9)], zone=(2.0, 7.8))
+    arena.step([INTERACT])
+    result = arena.step([MOVE_FORWARD])
+    assert result.rewards == [1.0] and result.done == [True]
