@@ -34,22 +34,39 @@ _REGISTRY: dict[str, BackendFactory | str] = {
 }
 
 
-def register_backend(name: str, factory: BackendFactory | str) -> None:
+_MAX_JOBS: dict[str, int] = {}
+
+
+def register_backend(name: str, factory: BackendFactory | str,
+                     max_jobs: int | None = None) -> None:
     """Make a backend available to `--backend name`.
 
     Args:
         name: The backend's name on the command line.
         factory: A callable `factory(spec) -> (team, world)`, or its import path
             'package.module:function' (needed for worker processes to find it).
+        max_jobs: At most this many trials at once (for example 1 for a backend whose
+            processes share one ROS domain); None = as many as `--jobs`.
 
     Raises:
-        ValueError: If the name is empty or the import path has no ':'.
+        ValueError: If the name is empty, the import path has no ':' or max_jobs < 1.
     """
     if not name or not isinstance(name, str):
         raise ValueError(f'backend name must be a non-empty string, got {name!r}')
     if isinstance(factory, str) and ':' not in factory:
         raise ValueError(f"backend {name}: import path {factory!r} must be 'module:function'")
+    if max_jobs is not None and max_jobs < 1:
+        raise ValueError(f'backend {name}: max_jobs must be >= 1, got {max_jobs}')
     _REGISTRY[name] = factory
+    if max_jobs is None:
+        _MAX_JOBS.pop(name, None)
+    else:
+        _MAX_JOBS[name] = max_jobs
+
+
+def max_jobs(name: str, wanted: int) -> int:
+    """The number of trials backend `name` may run at once when `wanted` are asked for."""
+    return min(wanted, _MAX_JOBS.get(name, wanted))
 
 
 def backend_names() -> tuple[str, ...]:
@@ -143,7 +160,10 @@ class EmbeddedTeam:
             raise ValueError(f'trial {spec.key}: adviser {error} is not on the team') from None
         self.adviser_names = [r.advisers for r in spec.robots]
         self.relevance_kept = [r.mechanism == 'preference' for r in spec.robots]
-        self._pairs = list(zip(self.agents, self.advisers, strict=True))
+        # Bound methods resolved once: the two phases below run once per iteration.
+        self._learns = [agent.learn for agent in self.agents]
+        self._acts = [(agent.act, advisers)
+                      for agent, advisers in zip(self.agents, self.advisers, strict=True)]
 
     def begin_run(self, run: int) -> None:
         """Start a run for every robot."""
@@ -153,15 +173,15 @@ class EmbeddedTeam:
     def learn(self, states: Sequence[int], rewards: Sequence[float],
               done: Sequence[bool]) -> None:
         """Learn phase, robot 0 first (each robot only touches itself)."""
-        for agent, state, reward, terminal in zip(self.agents, states, rewards, done,
+        for learn, state, reward, terminal in zip(self._learns, states, rewards, done,
                                                   strict=True):
-            agent.learn(state, reward, terminal)
+            learn(state, reward, terminal)
 
     def act(self, states: Sequence[int], done: Sequence[bool]) -> list[int | None]:
         """Act phase: advisers are only read."""
-        return [None if finished else agent.act(state, advisers)
-                for (agent, advisers), state, finished in zip(self._pairs, states, done,
-                                                               strict=True)]
+        return [None if finished else act(state, advisers)
+                for (act, advisers), state, finished in zip(self._acts, states, done,
+                                                            strict=True)]
 
     def end_run(self, states: Sequence[int], rewards: Sequence[float],
                 done: Sequence[bool]) -> list[RobotRun]:

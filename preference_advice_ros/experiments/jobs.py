@@ -139,7 +139,7 @@ def run_expert(job: ExpertJob, progress: Progress | None = None) -> dict[str, An
     Returns:
         A summary: robot_steps, seconds.
     """
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     names = ('robot_0',)
     spec = TeamSpec((0, f'expert_{job.robot_type}', -1 if job.trial is None else job.trial),
                     (RobotSpec('robot_0', job.robot_type, 'none', loop.robot_seed(job.seed, 0),
@@ -162,15 +162,16 @@ def run_expert(job: ExpertJob, progress: Progress | None = None) -> dict[str, An
     finally:
         team.close()
         world.close()
-    seconds = time.perf_counter() - start
+    seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
     steps = sum(r.robot_steps for r in records)
     results.atomic_write_json(directory / EXPERT_META, {
         'fingerprint': job.fingerprint,
         'iterations': [r.iterations for r in records],
         'robot_steps': steps,
         'seconds': seconds,
+        'cpu_seconds': cpu,
     })
-    return {'robot_steps': steps, 'seconds': seconds}
+    return {'robot_steps': steps, 'seconds': seconds, 'cpu_seconds': cpu}
 
 
 def team_spec(job: TrialJob) -> TeamSpec:
@@ -191,7 +192,7 @@ def run_trial_job(job: TrialJob, progress: Progress | None = None) -> dict[str, 
     Returns:
         A summary: robot_steps, seconds.
     """
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     factory = backends.get_backend(job.backend)
     team, world = factory(team_spec(job))
     callback = None
@@ -204,9 +205,10 @@ def run_trial_job(job: TrialJob, progress: Progress | None = None) -> dict[str, 
     finally:
         team.close()
         world.close()
-    seconds = time.perf_counter() - start
-    results.write_trial(Path(job.path), job.fingerprint, records, seconds, job.backend)
-    return {'robot_steps': sum(r.robot_steps for r in records), 'seconds': seconds}
+    seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
+    results.write_trial(Path(job.path), job.fingerprint, records, seconds, job.backend, cpu)
+    return {'robot_steps': sum(r.robot_steps for r in records), 'seconds': seconds,
+            'cpu_seconds': cpu}
 
 
 def execute(job: ExpertJob | TrialJob, progress: Progress | None = None) -> dict[str, Any]:

@@ -11,6 +11,12 @@ One iteration (docs/design.md, "Lockstep iteration"):
     team.learn(states, rewards, done)     # every robot learns from its last transition
     actions = team.act(states, done)      # every active robot chooses; advisers only read
     result = world.step(actions)          # applied in robot order 0, 1, ...
+
+A run starts with `world.reset(run_seed)` then `team.begin_run(run)`, with rewards 0.0 and
+done False for the first learn (no transition is pending yet), and ends, once the world says
+`finished` or `truncated`, with `team.end_run(states, rewards, done)` and `world.metrics()`.
+A backend only has to reproduce these calls; the seeds, the order and the bookkeeping are the
+runner's (loop.py), shared by every backend.
 """
 
 from __future__ import annotations
@@ -107,7 +113,8 @@ class Team(Protocol):
                 done: Sequence[bool]) -> list[RobotRun]:
         """Close the run: a final learn, then each robot's statistics in robot order.
 
-        The final learn is terminal where `done` and bootstraps where the run was truncated.
+        The final learn is exactly a learn phase with these arguments (terminal where
+        `done`, bootstrapping where the run was truncated), followed by `RobotAgent.end_run`.
         """
         ...
 

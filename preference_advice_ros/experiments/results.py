@@ -96,13 +96,14 @@ def trial_path(out: Path, exp: int, condition: str, trial: int) -> Path:
 
 
 def write_trial(path: Path, fingerprint: dict[str, Any], records: Sequence[RunRecord],
-                seconds: float, backend: str) -> None:
-    """Write one complete trial atomically."""
+                seconds: float, backend: str, cpu_seconds: float | None = None) -> None:
+    """Write one complete trial atomically (with its wall and CPU time, for benchmarks)."""
     data = {
         'format': TRIAL_FORMAT,
         'fingerprint': fingerprint,
         'backend': backend,
         'seconds': seconds,
+        'cpu_seconds': cpu_seconds,
         'robot_steps': sum(r.robot_steps for r in records),
         'runs': [[r.iterations, r.effort, r.avg_reward, r.advice_requested, r.advice_accepted,
                   r.robot_steps] for r in records],

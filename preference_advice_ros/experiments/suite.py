@@ -264,8 +264,8 @@ def _priority(job: jobs.ExpertJob | jobs.TrialJob) -> tuple[int, int, int]:
 
 
 def _run_jobs(todo: list[jobs.ExpertJob | jobs.TrialJob], needs: dict[int, set[int]],
-              n_jobs: int, progress: _Progress) -> int:
-    """Run `todo` (dependencies first) and return the robot-steps computed.
+              n_jobs: int, progress: _Progress) -> tuple[int, float]:
+    """Run `todo` (dependencies first); return the robot-steps and CPU seconds computed.
 
     Raises:
         SuiteInterrupted: On Ctrl-C; finished jobs are on disk, running ones are stopped.
@@ -273,14 +273,16 @@ def _run_jobs(todo: list[jobs.ExpertJob | jobs.TrialJob], needs: dict[int, set[i
     total = len(todo)
     if n_jobs <= 1 or total <= 1:
         done = 0
-        steps = 0
+        steps, cpu = 0, 0.0
         try:
             for job in sorted(todo, key=_priority):
-                steps += jobs.execute(job, progress.update)['robot_steps']
+                summary = jobs.execute(job, progress.update)
+                steps += summary['robot_steps']
+                cpu += summary['cpu_seconds']
                 done += 1
         except KeyboardInterrupt:
             raise SuiteInterrupted(done, total) from None
-        return steps
+        return steps, cpu
 
     workers = min(n_jobs, total)
     context = multiprocessing.get_context('spawn')  # no inherited locks, threads or pybullet
@@ -289,7 +291,7 @@ def _run_jobs(todo: list[jobs.ExpertJob | jobs.TrialJob], needs: dict[int, set[i
     waiting = sorted(todo, key=_priority)
     finished: set[int] = set()
     running: dict[int, Any] = {}
-    steps = 0
+    steps, cpu = 0, 0.0
 
     def submit_ready() -> None:
         # At most one job per worker is handed out, so that a job whose experts have just
@@ -313,6 +315,7 @@ def _run_jobs(todo: list[jobs.ExpertJob | jobs.TrialJob], needs: dict[int, set[i
                 if handle.ready():
                     _, summary = handle.get()  # re-raises a worker's error
                     steps += summary['robot_steps']
+                    cpu += summary['cpu_seconds']
                     finished.add(ident)
                     del running[ident]
             if waiting:
@@ -336,7 +339,7 @@ def _run_jobs(todo: list[jobs.ExpertJob | jobs.TrialJob], needs: dict[int, set[i
         raise
     finally:
         progress_queue.close()
-    return steps
+    return steps, cpu
 
 
 def run_suite(options: SuiteOptions,
@@ -387,7 +390,8 @@ def run_suite(options: SuiteOptions,
     for job in todo:
         progress.labels[job.ident] = job.label()
     try:
-        steps = _run_jobs(todo, needs, options.jobs, progress)
+        steps, cpu = _run_jobs(todo, needs, backends.max_jobs(options.backend, options.jobs),
+                          progress)
     finally:
         progress.close()
     compute_seconds = time.perf_counter() - start
@@ -398,8 +402,8 @@ def run_suite(options: SuiteOptions,
 
         files = outputs.write_outputs(options, the_plan)
         seconds = time.perf_counter() - start
-        manifest = manifest_data(options, the_plan, len(todo), kept, steps, compute_seconds,
-                                 seconds)
+        manifest = manifest_data(options, the_plan, len(todo), kept, steps, cpu,
+                                 compute_seconds, seconds)
         manifest_path = options.out / 'manifest.json'
         results.atomic_write_json(manifest_path, manifest)
         files.append(manifest_path)
@@ -431,7 +435,8 @@ def _versions() -> dict[str, str]:
 
 
 def manifest_data(options: SuiteOptions, the_plan: Plan, computed: int, kept: int,
-                  steps: int, compute_seconds: float, seconds: float) -> dict[str, Any]:
+                  steps: int, cpu_seconds: float, compute_seconds: float,
+                  seconds: float) -> dict[str, Any]:
     """manifest.json: arguments, seeds, versions, git commit, wall time, throughput."""
     return {
         'argv': list(options.argv),
@@ -446,7 +451,8 @@ def manifest_data(options: SuiteOptions, the_plan: Plan, computed: int, kept: in
                        for (e, c, t), j in sorted(the_plan.trial_jobs.items())},
             'experts': {f'{k[0]}/{"shared" if k[1] is None else k[1]}': j.seed
                         for k, j in sorted(the_plan.expert_jobs.items(),
-                                           key=lambda kv: (kv[0][0], kv[0][1] or -1))},
+                                           key=lambda kv: (kv[0][0], -1 if kv[0][1] is None
+                                                          else kv[0][1]))},
         },
         'config_sha256': config_digest(),
         'versions': _versions(),
@@ -455,6 +461,8 @@ def manifest_data(options: SuiteOptions, the_plan: Plan, computed: int, kept: in
         'jobs_computed': computed,
         'jobs_kept': kept,
         'robot_steps_computed': steps,
+        'worker_cpu_seconds': cpu_seconds,
+        'robot_steps_per_cpu_second': steps / cpu_seconds if cpu_seconds > 0 else 0.0,
         'compute_seconds': compute_seconds,
         'wall_seconds': seconds,
         'robot_steps_per_second': steps / compute_seconds if compute_seconds > 0 else 0.0,

@@ -181,3 +181,6 @@ def test_backend_registry():
         backends.get_backend('missing')
     with pytest.raises(ValueError, match='module:function'):
         backends.register_backend('bad', 'no_colon')
+    backends.register_backend('one-at-a-time', factory, max_jobs=1)
+    assert backends.max_jobs('one-at-a-time', 8) == 1
+    assert backends.max_jobs('embedded', 8) == 8
