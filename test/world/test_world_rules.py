@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import ray_circle, scene
+from world_scenes import ray_circle, scene
 
 from preference_advice_ros.world.arena import (
     INTERACT,
