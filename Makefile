@@ -83,8 +83,9 @@ demo: venv  ## set up, then two robot processes exchange advice over DDS
 
 # The colcon route inside the venv; with a full ROS 2 install see docs/install.md.
 # colcon finds a package at a folder and does not look inside it, hence msg_schemas listed.
+# MAKEFLAGS: else colcon adds `-l <cpus>` and builds serially on a loaded machine.
 colcon: venv  ## build this package and msg_schemas with colcon into build/colcon and install/
-	$(ROS_BUILD_ENV) $(BIN)/colcon --log-base log build --base-paths . msg_schemas \
+	$(ROS_BUILD_ENV) MAKEFLAGS=-j$(JOBS) $(BIN)/colcon --log-base log build --base-paths . msg_schemas \
 	  --build-base build/colcon --install-base install --cmake-args $(ROS_CMAKE_ARGS)
 
 clean:  ## remove build products (keeps .venv and results/)

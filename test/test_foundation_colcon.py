@@ -25,6 +25,9 @@ def colcon_install(tmp_path_factory: pytest.TempPathFactory) -> Path:
     env = dict(os.environ, AMENT_PREFIX_PATH=str(VENV), CMAKE_PREFIX_PATH=str(VENV),
                PATH=f'{VENV / "bin"}{os.pathsep}{os.environ["PATH"]}')
     env.pop('COLCON_PREFIX_PATH', None)
+    # colcon otherwise passes `-l <cpus>` to make, which runs one job at a time whenever
+    # the (shared) machine's load is above its core count.
+    env['MAKEFLAGS'] = f'-j{len(os.sched_getaffinity(0))}'
     command = [
         str(VENV / 'bin' / 'colcon'), '--log-base', str(work / 'log'), 'build',
         # colcon finds a package at a folder and does not look inside it: name both.
