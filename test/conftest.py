@@ -3,6 +3,7 @@
 - Every test gets its own ROS_DOMAIN_ID (autouse), reserved through the wheels'
   `domain_coordinator` so parallel or repeated runs on one machine cannot see each other,
   and exported in `os.environ`, so `rclpy.init()` in the test and every subprocess use it.
+  The session holds one more for module- and session-scoped fixtures (set at start-up).
   Discovery is kept on this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST).
 - `spawn_python` starts a Python subprocess from the same venv with that environment and
   lets a test wait for a line of its output, or for it to exit, each with a timeout.
@@ -14,6 +15,7 @@ PREFERENCE_ADVICE_STRICT_ROS=1 (set by .ci/run) a skipped `ros` test fails: CI m
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import signal
@@ -52,6 +54,21 @@ class _SessionSelector:
 
 
 _SELECTOR = _SessionSelector()
+_SESSION_DOMAIN = contextlib.ExitStack()
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Reserve the session's domain, for anything started outside a test function."""
+    domain = _SESSION_DOMAIN.enter_context(domain_coordinator.domain_id(selector=_SELECTOR))
+    os.environ['ROS_DOMAIN_ID'] = str(domain)
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    os.environ.pop('ROS_LOCALHOST_ONLY', None)
+    os.environ.pop('ROS_STATIC_PEERS', None)
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    """Release the session's domain."""
+    _SESSION_DOMAIN.close()
 
 
 @pytest.fixture(autouse=True)
