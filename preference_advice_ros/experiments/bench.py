@@ -1,0 +1,108 @@
+"""Benchmark of the experiment runner: robot-steps per second and the suite's expected time.
+
+    python -m preference_advice_ros.experiments.bench [--runs R] [--from DIR ...]
+
+Runs one trial of R runs of every computed condition (embedded, in this process) and prints
+`name: value` lines: robot-steps per CPU second per condition and overall, and the time the
+paper-scale suite would take on this machine's cores. The suite's total robot-steps come from
+the trial files of the folders given with `--from` (paper-scale runs with the default seed,
+complete or partial, e.g. `--exp 1 --trials 1`), else from the R-run sample scaled to the
+paper's run counts (an upper bound: later runs are shorter).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+from preference_advice_ros.experiments import results
+from preference_advice_ros.experiments.settings import Settings, load_settings
+from preference_advice_ros.experiments.suite import Plan, SuiteOptions, plan, run_suite
+
+
+def _position(the_plan: Plan, exp: int, name: str) -> int:
+    """A condition's index in its experiment (names of expert levels depend on settings)."""
+    return [c.name for c in the_plan.experiments[exp].conditions].index(name)
+
+
+def _suite_robot_steps(paper: Settings, sources: Sequence[Path],
+                       sample: dict[tuple[int, int], float]) -> tuple[float, float]:
+    """Robot-steps of the whole paper-scale suite and the share of it measured exactly.
+
+    A trial found in a `sources` folder (same seed and settings) counts exactly; a missing
+    trial counts as the mean of its condition's trials found there, else as the R-run
+    sample scaled to the paper's runs (an upper bound: later runs are shorter).
+    """
+    found: dict[tuple[int, str], list[float]] = {}
+    plans = [plan(SuiteOptions(paper, (1, 2, 3, 4, 5), source)) for source in sources]
+    for the_plan in plans:
+        for (exp, name, _), job in the_plan.trial_jobs.items():
+            data = results.read_trial(Path(job.path), job.fingerprint)
+            if data is not None:
+                found.setdefault((exp, name), []).append(data['robot_steps'])
+        for (robot_type, _), job in the_plan.expert_jobs.items():
+            meta = results.read_json(Path(job.directory) / 'meta.json')
+            if meta is not None and meta.get('fingerprint') == job.fingerprint:
+                found.setdefault((0, robot_type), []).append(meta['robot_steps'])
+    reference = plan(SuiteOptions(paper, (1, 2, 3, 4, 5), Path('unused')))
+    total = exact = 0.0
+    for (exp, name, _), job in reference.trial_jobs.items():
+        values = found.get((exp, name))
+        if values:
+            total += sum(values) / len(values)
+            exact += sum(values) / len(values)
+        else:
+            total += sample[(exp, _position(reference, exp, name))] * job.runs
+    for (robot_type, _), job in reference.expert_jobs.items():
+        values = found.get((0, robot_type))
+        if values:
+            total += sum(values) / len(values)
+            exact += sum(values) / len(values)
+        else:
+            total += sample[(3, 0)] * job.runs  # one robot without advice (exp 3 no_advice)
+    return total, exact / total if total else 0.0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the benchmark; print `name: value` lines."""
+    p = argparse.ArgumentParser(prog='python -m preference_advice_ros.experiments.bench')
+    p.add_argument('--runs', type=int, default=10, help='runs per sampled trial (default 10)')
+    p.add_argument('--from', dest='sources', type=Path, nargs='*', default=[],
+                   help='results folders of (partial) paper-scale runs with the default seed: '
+                        "their trials give the suite's robot-steps")
+    args = p.parse_args(list(sys.argv[1:] if argv is None else argv))
+    paper = load_settings()
+    sample_settings = paper.replace(trials=1, runs_team=args.runs, runs_single=args.runs,
+                                    expert_runs=(1, 2, max(3, args.runs)))
+    with tempfile.TemporaryDirectory(prefix='pa-bench-') as tmp:
+        options = SuiteOptions(sample_settings, (1, 2, 3, 4, 5), Path(tmp), 1, outputs=False)
+        result = run_suite(options, on_message=lambda text: None)
+        the_plan = plan(options)
+        per_run: dict[tuple[int, int], float] = {}
+        steps = cpu = 0.0
+        for (exp, name, _), job in sorted(the_plan.trial_jobs.items()):
+            data = results.read_trial(Path(job.path), job.fingerprint)
+            per_run[(exp, _position(the_plan, exp, name))] = data['robot_steps'] / job.runs
+            steps += data['robot_steps']
+            cpu += data['cpu_seconds']
+            print(f'robot_steps_per_cpu_second[exp{exp}/{name}]: '
+                  f'{data["robot_steps"] / data["cpu_seconds"]:.0f}')
+    rate = steps / cpu
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, 'sched_getaffinity') else os.cpu_count()
+    total, measured = _suite_robot_steps(paper, args.sources, per_run)
+    print(f'robot_steps_per_cpu_second: {rate:.0f}')
+    print(f'sample_robot_steps: {result.robot_steps}')
+    print(f'sample_wall_seconds: {result.seconds:.1f}')
+    print(f'suite_robot_steps_estimate: {total:.0f}')
+    print(f'suite_robot_steps_measured_share: {measured:.3f}')
+    print(f'cores: {cores}')
+    print(f'suite_minutes_estimate: {total / rate / max(1, cores or 1) / 60:.1f}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
