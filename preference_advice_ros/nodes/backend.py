@@ -43,6 +43,7 @@ from preference_advice_interfaces.srv import (
     StepWorld,
 )
 
+from preference_advice_ros.config import config_dir
 from preference_advice_ros.experiments.loop import make_record
 from preference_advice_ros.experiments.protocols import RobotRun, TeamSpec
 from preference_advice_ros.nodes import conversions
@@ -56,6 +57,12 @@ from preference_advice_ros.nodes.processes import (
 )
 
 _log = logging.getLogger(__name__)
+
+
+def team_params_files(kind: str) -> list[str]:
+    """The parameter files of a coordinated team's `kind` node ('robot' or 'world')."""
+    folder = config_dir()
+    return [str(folder / f'{kind}_node.yaml'), str(folder / 'team.yaml')]
 
 #: Environment variable with the namespace prefix of a running team to attach to ('' = /).
 ATTACH_ENV = 'PREFERENCE_ADVICE_ROS_ATTACH'
@@ -237,7 +244,8 @@ class RosTeam:
         self._run = 0
         self._completed = 0
         self._journal: list[tuple[str, Any, Any]] = []
-        self._delivered = [False] * len(self.names)  # terminal learn already sent
+        self._pending_learn: tuple[list[int], list[float], list[bool]] | None = None
+        self._tick = int(time.time() * 1000) * 1000  # increasing, even across coordinators
         self.unavailable = 0
         self.world: RosWorld | None = None
         services = [(ConfigureRobot, f'{ns}/configure') for ns in (*self._ns, *self._expert_ns)]
@@ -265,7 +273,7 @@ class RosTeam:
         return calls
 
     def _configure(self, restore_runs: int) -> None:
-        responses = self._client.call_many(ConfigureRobot, self._requests(restore_runs),
+        responses = self._client.call_all(ConfigureRobot, self._requests(restore_runs),
                                            self._timeouts.checkpoint)
         for response, (service, _) in zip(responses, self._requests(restore_runs),
                                           strict=False):
@@ -297,8 +305,7 @@ class RosTeam:
     def _replay(self) -> None:
         journal = self._journal
         self._journal = []
-        delivered = self._delivered
-        self._delivered = [False] * len(self.names)
+        self._pending_learn = None
         try:
             for phase, args, expected in journal:
                 if phase == 'begin':
@@ -315,7 +322,6 @@ class RosTeam:
         finally:
             if len(self._journal) != len(journal):
                 self._journal = journal
-                self._delivered = delivered
 
     def _guarded(self, phase: str, args: tuple, call):  # noqa: ANN001, ANN202
         while True:
@@ -334,45 +340,56 @@ class RosTeam:
         """Tell every robot that run `run` starts (they check it against their checkpoints)."""
         self._run = int(run)
         self._journal = []
-        self._delivered = [False] * len(self.names)
+        self._pending_learn = None
         self._guarded('begin', (int(run),), self._begin)
 
     def _begin(self, run: int) -> None:
-        self._client.call_many(BeginRun, [(f'{ns}/begin_run', BeginRun.Request(run=run))
+        self._client.call_all(BeginRun, [(f'{ns}/begin_run', BeginRun.Request(run=run))
                                           for ns in self._ns], self._timeouts.call * 2)
 
     def learn(self, states: Sequence[int], rewards: Sequence[float],
               done: Sequence[bool]) -> None:
-        """Learn phase on every robot at once (each only touches itself)."""
+        """Learn phase: recorded here, sent with the act phase that always follows it.
+
+        Every robot gets one call per iteration: an active robot learns and then acts in
+        `choose_action` (learn_first); a done robot gets `learn` (its terminal update once,
+        then a no-op that only advances its tick, as it still advises). Advisers answer a
+        tick only after learning it, so this is the embedded loop's order exactly.
+        """
         self._guarded('learn', (list(states), list(rewards), list(done)), self._learn)
 
     def _learn(self, states: list[int], rewards: list[float], done: list[bool]) -> None:
-        calls = []
-        delivered = self._delivered
-        for i, ns in enumerate(self._ns):
-            if done[i] and delivered[i]:
-                continue  # learn(state, reward, terminal) with nothing pending is a no-op
-            calls.append((f'{ns}/learn', LearnStep.Request(
-                iteration=0, state=int(states[i]), has_reward=True, reward=float(rewards[i]),
-                terminal=bool(done[i]))))
-        if calls:
-            self._client.call_many(LearnStep, calls, self._timeouts.call)
-        self._delivered = [d for d in done]
+        self._pending_learn = (states, rewards, done)
 
     def act(self, states: Sequence[int], done: Sequence[bool]) -> list[int | None]:
         """Act phase on every active robot at once (advisers are only read)."""
         return self._guarded('act', (list(states), list(done)), self._act)
 
     def _act(self, states: list[int], done: list[bool]) -> list[int | None]:
-        active = [i for i, d in enumerate(done) if not d]
+        pending = self._pending_learn
+        if pending is None:
+            raise RuntimeError('act() without a learn() before it (the lockstep order)')
+        self._pending_learn = None
+        learn_states, rewards, learn_done = pending
+        self._tick += 1
+        tick = self._tick
         iteration = 0 if self.world is None else len(self.world._journal)
-        responses = self._client.call_many(ChooseAction, [
-            (f'{self._ns[i]}/choose_action',
-             ChooseAction.Request(iteration=iteration, state=int(states[i])))
-            for i in active], self._timeouts.call)
+        calls: list[tuple[type, str, Any]] = []
+        active = []
+        for i, ns in enumerate(self._ns):
+            if done[i]:
+                calls.append((LearnStep, f'{ns}/learn', LearnStep.Request(
+                    iteration=iteration, state=int(learn_states[i]), has_reward=True,
+                    reward=float(rewards[i]), terminal=bool(learn_done[i]), tick=tick)))
+            else:
+                active.append(i)
+                calls.append((ChooseAction, f'{ns}/choose_action', ChooseAction.Request(
+                    iteration=iteration, state=int(states[i]), tick=tick, learn_first=True,
+                    has_reward=True, reward=float(rewards[i]))))
+        responses = self._client.call_many(calls, self._timeouts.call)
         actions: list[int | None] = [None] * len(done)
-        for i, response in zip(active, responses, strict=True):
-            actions[i] = int(response.action)
+        for i in active:
+            actions[i] = int(responses[i].action)
         return actions
 
     def end_run(self, states: Sequence[int], rewards: Sequence[float],
@@ -393,7 +410,7 @@ class RosTeam:
         return runs
 
     def _end(self, states: list[int], rewards: list[float], done: list[bool]) -> list[Any]:
-        return self._client.call_many(EndRun, [
+        return self._client.call_all(EndRun, [
             (f'{ns}/end_run', EndRun.Request(run=self._run, state=int(states[i]),
                                              has_reward=True, reward=float(rewards[i]),
                                              terminal=bool(done[i])))
@@ -460,7 +477,8 @@ def _start_experts(spec: TeamSpec, prefix: str, sink: Any) -> tuple[list[NodePro
             f'expert_{k}', NODE_MODULES['robot_node'],
             ros_args(ns, {'robot_id': k, 'robot_type': expert.robot_type,
                           'mechanism': 'none', 'team_size': max(1, len(spec.robots)),
-                          'frozen': True, 'publish': False}), sink=sink))
+                          'frozen': True, 'publish': False}, team_params_files('robot')),
+            sink=sink))
         namespaces.append(ns)
     return processes, namespaces
 
@@ -485,10 +503,12 @@ def make_team_and_world(spec: TeamSpec) -> tuple[RosTeam, RosWorld]:
         timeouts = Timeouts()
         processes.append(NodeProcess('world', NODE_MODULES['world_node'], ros_args(
             prefix, {'robot_types': list(spec.robot_types),
-                     'max_iterations': spec.max_iterations, 'publish_every': 0}), sink=sink))
+                     'max_iterations': spec.max_iterations, 'publish_every': 0},
+            team_params_files('world')), sink=sink))
         for i, robot in enumerate(spec.robots):
             processes.append(robot_process(
                 i, robot.robot_type, namespace_prefix=prefix, sink=sink,
+                params_files=team_params_files('robot'),
                 params={'team_size': len(spec.robots), 'mechanism': robot.mechanism,
                         'publish': False}))
     try:

@@ -96,12 +96,12 @@ def _exchange(args: argparse.Namespace, robots) -> int:  # noqa: ANN001
             print(f'demo: robots did not come up: {missing}', file=sys.stderr)
             return 1
         names = ['robot_0', 'robot_1']
-        graph.call_many(ConfigureRobot, [(f'/{n}/configure', ConfigureRobot.Request(
+        graph.call_all(ConfigureRobot, [(f'/{n}/configure', ConfigureRobot.Request(
             trial='demo', robot_type='S-NR', mechanism='preference',
             seed=derive(args.seed, 'robot', i), advisers=[names[1 - i]],
             adviser_namespaces=[f'/{names[1 - i]}'], team=names, restore_runs=-1))
             for i, n in enumerate(names)], timeout=10.0)
-        graph.call_many(BeginRun, [(f'/{n}/begin_run', BeginRun.Request(run=0))
+        graph.call_all(BeginRun, [(f'/{n}/begin_run', BeginRun.Request(run=0))
                                    for n in names], timeout=15.0)
         states = arena.reset(derive(args.seed, 'run', 0))
         rewards, done = [0.0, 0.0], [False, False]
@@ -109,11 +109,11 @@ def _exchange(args: argparse.Namespace, robots) -> int:  # noqa: ANN001
         print(f'demo: one training run of up to {args.iterations} iterations; robot_0 asks '
               'robot_1 for advice over DDS at every step')
         while True:
-            graph.call_many(LearnStep, [(f'/{n}/learn', LearnStep.Request(
+            graph.call_all(LearnStep, [(f'/{n}/learn', LearnStep.Request(
                 iteration=arena.iteration, state=s, has_reward=True, reward=r, terminal=d))
                 for n, s, r, d in zip(names, states, rewards, done, strict=True)], 5.0)
             active = [i for i in range(2) if not done[i]]
-            answers = graph.call_many(ChooseAction, [(f'/{names[i]}/choose_action',
+            answers = graph.call_all(ChooseAction, [(f'/{names[i]}/choose_action',
                                                       ChooseAction.Request(
                                                           iteration=arena.iteration,
                                                           state=states[i]))

@@ -85,21 +85,27 @@ class GraphClient:
             CallError: If the service is not on the graph, does not answer within
                 `timeout`, or (with `check`) refuses.
         """
-        return self.call_many(srv_type, [(service, request)], timeout, check)[0]
+        return self.call_many([(srv_type, service, request)], timeout, check)[0]
 
-    def call_many(self, srv_type: type, calls: Sequence[tuple[str, Any]], timeout: float,
+    def call_all(self, srv_type: type, calls: Sequence[tuple[str, Any]], timeout: float,
+                 check: bool = True) -> list[Any]:
+        """`call_many` for requests of one service type: calls are (service, request)."""
+        return self.call_many([(srv_type, service, request) for service, request in calls],
+                              timeout, check)
+
+    def call_many(self, calls: Sequence[tuple[type, str, Any]], timeout: float,
                   check: bool = True) -> list[Any]:
-        """Send every (service, request) at once, wait for all; responses in order.
+        """Send every (type, service, request) at once, wait for all; responses in order.
 
         Raises:
             CallError: For the first call that failed (see `call`).
         """
         futures = []
-        for service, request in calls:
+        for srv_type, service, request in calls:
             client = self.client(srv_type, service)
             if not client.service_is_ready() and not client.wait_for_service(
                     timeout_sec=min(timeout, 1.0)):
-                for other, (_, done_client) in futures:
+                for other, done_client in futures:
                     done_client.remove_pending_request(other)
                 raise CallError(service, 'not on the graph')
             futures.append((client.call_async(request), client))
@@ -116,14 +122,15 @@ class GraphClient:
         for future, _ in futures:
             future.add_done_callback(finished)
         if not done.wait(timeout):
-            for (future, client), (service, _) in zip(futures, calls, strict=True):
+            slow = ''
+            for (future, client), (_, service, _) in zip(futures, calls, strict=True):
                 if not future.done():
                     client.remove_pending_request(future)
-                    slow = service
+                    slow = slow or service
             raise CallError(slow, f'no answer within {timeout:g} s')
         responses = [future.result() for future, _ in futures]
         if check:
-            for response, (service, _) in zip(responses, calls, strict=True):
+            for response, (_, service, _) in zip(responses, calls, strict=True):
                 if response is None:
                     raise CallError(service, 'the request failed')
                 if hasattr(response, 'success') and not response.success:

@@ -88,6 +88,7 @@ class RemoteAdviser:
             GetExchangeStats, f'{namespace}/exchange_stats', callback_group=callback_group)
         self.counters = AdviserCounters()
         self.failed_since_mark = 0
+        self.tick = 0
 
     @property
     def service_name(self) -> str:
@@ -98,9 +99,10 @@ class RemoteAdviser:
         """Whether the adviser's advice service is on the graph."""
         return self._advice_client.service_is_ready()
 
-    def mark(self) -> None:
-        """Start counting failures afresh (the robot calls this at every act phase)."""
+    def mark(self, tick: int = 0) -> None:
+        """Start an act phase: count failures afresh; ask for answers at lockstep `tick`."""
         self.failed_since_mark = 0
+        self.tick = tick
 
     def _fail(self, error: str, timeout: bool = False) -> None:
         self.counters.unavailable += 1
@@ -135,7 +137,7 @@ class RemoteAdviser:
         """Return the adviser's advice for `state`, or None when it is unavailable."""
         response = self._call(self._advice_client,
                               RequestAdvice.Request(requester=self._requester,
-                                                    state=int(state)))
+                                                    state=int(state), tick=self.tick))
         if response is None:
             return None
         if not response.success:

@@ -14,10 +14,18 @@ Topics:
     preference      PreferenceVector  preference levels and confidence, every act phase
     advice_events   AdviceEvent       what the advice mechanism did, every act phase
 
-Callback groups: the lockstep services share one mutually exclusive group (the coordinator
-calls them one at a time per robot); request_advice / exchange_stats are in a reentrant group
-so teammates are answered while this robot is itself inside choose_action asking them; the
-adviser clients' responses are taken in a third group. A MultiThreadedExecutor runs them.
+Threads: the lockstep services run on the node's own SingleThreadedExecutor (the coordinator
+calls them one at a time per robot). request_advice, exchange_stats and the clients to the
+advisers live on a helper node (`robot_node_advice`, same namespace) spun by a second
+SingleThreadedExecutor in its own thread, so teammates are answered, and advisers' answers
+are taken, while this robot is itself inside choose_action waiting for them. (Two
+single-threaded executors measured 0.8 ms per round trip here, rclpy's MultiThreadedExecutor
+1.5 ms: see `preference-advice bench ros`.) No callback ever calls a sync `Client.call()`.
+
+Lockstep ticks: the coordinator numbers every iteration's learn phase (`tick`); an advisee
+passes its tick in every advice request, and an adviser answers only once it has learned that
+tick (and refuses a tick it has passed), so advice is always read between a tick's learn and
+the next, as in the embedded loop, even when learn and act arrive in one call.
 """
 
 from __future__ import annotations
@@ -40,7 +48,7 @@ from preference_advice_interfaces.srv import (
     RequestAdvice,
 )
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from preference_advice_ros.core.agent import RobotAgent
@@ -194,9 +202,14 @@ class RobotNode(Node):
                     f'{name!r} is not a teammate name (robot_<j>, not this robot)'))
 
         self._lockstep_group = MutuallyExclusiveCallbackGroup()
+        # The helper node of the advice service and the adviser clients (see the docstring).
+        self.advice_node = Node('robot_node_advice', namespace=namespace,
+                                context=self.context)
         self._advice_group = ReentrantCallbackGroup()
         self._client_group = ReentrantCallbackGroup()
         self._lock = threading.Lock()  # configure vs. advice answers
+        self._tick_changed = threading.Condition()
+        self.learned_tick = 0
         self.run = 0
         self.iteration = 0
         self.trial = 'default'
@@ -216,10 +229,12 @@ class RobotNode(Node):
 
         self._preference_pub = self.create_publisher(PreferenceVector, 'preference', 10)
         self._event_pub = self.create_publisher(AdviceEvent, 'advice_events', 10)
-        self.create_service(RequestAdvice, 'request_advice', self._on_request_advice,
-                            callback_group=self._advice_group)
-        self.create_service(GetExchangeStats, 'exchange_stats', self._on_exchange_stats,
-                            callback_group=self._advice_group)
+        self.advice_node.create_service(RequestAdvice, 'request_advice',
+                                        self._on_request_advice,
+                                        callback_group=self._advice_group)
+        self.advice_node.create_service(GetExchangeStats, 'exchange_stats',
+                                        self._on_exchange_stats,
+                                        callback_group=self._advice_group)
         for srv_type, name, callback in (
                 (ConfigureRobot, 'configure', self._on_configure),
                 (BeginRun, 'begin_run', self._on_begin_run),
@@ -259,7 +274,7 @@ class RobotNode(Node):
         key = f'{name}@{namespace}'
         if key not in self._clients_by_ns:  # clients are reused across trials
             self._clients_by_ns[key] = RemoteAdviser(
-                self, name, namespace, self.robot, self.n_actions, self.timeout_s,
+                self.advice_node, name, namespace, self.robot, self.n_actions, self.timeout_s,
                 self._client_group)
         return self._clients_by_ns[key]
 
@@ -314,9 +329,33 @@ class RobotNode(Node):
 
     # --- advice (read only) ----------------------------------------------------------------
 
+    def _at_tick(self, tick: int) -> str:
+        """Wait until this robot has learned `tick` (at most the advice timeout)."""
+        if tick == 0:
+            return ''
+        with self._tick_changed:
+            if not self._tick_changed.wait_for(lambda: self.learned_tick >= tick,
+                                               timeout=self.timeout_s):
+                return (f'{self.robot} has not learned tick {tick} within '
+                        f'{self.timeout_s:g} s (it is at tick {self.learned_tick})')
+            if self.learned_tick != tick:
+                return (f'tick {tick} has passed: {self.robot} is at tick '
+                        f'{self.learned_tick}; a late answer would be wrong')
+        return ''
+
+    def _set_tick(self, tick: int) -> None:
+        if tick:
+            with self._tick_changed:
+                self.learned_tick = tick
+                self._tick_changed.notify_all()
+
     def _on_request_advice(self, request: RequestAdvice.Request,
                            response: RequestAdvice.Response) -> RequestAdvice.Response:
         agent, team = self.agent, self.team
+        error = self._at_tick(int(request.tick)) if request.requester in team else ''
+        if error:
+            response.success, response.error, response.adviser = False, error, self.robot
+            return response
         reply = answer_advice_request(
             own_name=self.robot, team=team, n_states=self.n_states, n_actions=self.n_actions,
             requester=request.requester, state=request.state,
@@ -393,6 +432,7 @@ class RobotNode(Node):
             response.success, response.error = False, str(error)
             return response
         self.iteration = int(request.iteration)
+        self._set_tick(int(request.tick))
         response.success = True
         return response
 
@@ -400,9 +440,15 @@ class RobotNode(Node):
                           response: ChooseAction.Response) -> ChooseAction.Response:
         agent = self.agent
         state = int(request.state)
+        tick = int(request.tick)
         for adviser in self.advisers:
-            adviser.mark()
+            adviser.mark(tick)
         try:
+            if request.learn_first:
+                agent.learn(state, float(request.reward) if request.has_reward else None,
+                            False)
+                self.iteration = int(request.iteration)
+                self._set_tick(tick)
             action = agent.act(state, self.advisers)
         except ValueError as error:
             response.success, response.error = False, str(error)
@@ -471,13 +517,25 @@ class RobotNode(Node):
             old.unlink(missing_ok=True)
 
 
+def _spin_advice(executor: SingleThreadedExecutor) -> None:
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+
+
 def main(args: list[str] | None = None) -> int:
     """Run one robot node until Ctrl-C or shutdown; exit code 2 on a bad parameter."""
     rclpy.init(args=args)
     node = None
+    advice_executor = None
     try:
         node = RobotNode()
-        executor = MultiThreadedExecutor(num_threads=4)
+        advice_executor = SingleThreadedExecutor()
+        advice_executor.add_node(node.advice_node)
+        threading.Thread(target=_spin_advice, args=(advice_executor,), daemon=True,
+                         name='advice').start()
+        executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
     except ParameterError as error:
@@ -486,7 +544,10 @@ def main(args: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        if advice_executor is not None:
+            advice_executor.shutdown(timeout_sec=1.0)
         if node is not None:
+            node.advice_node.destroy_node()
             node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -38,11 +38,11 @@ def test_advice_crosses_between_robot_processes(start_robot, graph, wait_until):
     events: list[AdviceEvent] = []
     graph.node.create_subscription(AdviceEvent, '/robot_0/advice_events', events.append, 100)
     names = ['robot_0', 'robot_1']
-    graph.call_many(ConfigureRobot, [(f'/{n}/configure', ConfigureRobot.Request(
+    graph.call_all(ConfigureRobot, [(f'/{n}/configure', ConfigureRobot.Request(
         trial='t', robot_type='S-NR', mechanism='preference', seed=11 + i,
         advisers=[names[1 - i]], adviser_namespaces=[f'/{names[1 - i]}'], team=names,
         restore_runs=-1)) for i, n in enumerate(names)], timeout=10)
-    graph.call_many(BeginRun, [(f'/{n}/begin_run', BeginRun.Request(run=0)) for n in names],
+    graph.call_all(BeginRun, [(f'/{n}/begin_run', BeginRun.Request(run=0)) for n in names],
                     timeout=15)
     # robot_1 visits state 42 twice (Boltzmann is uniform until v(s) >= 2), learning a
     # reward of 5 each time; robot_0 then acts in state 42 and polls robot_1 live, from
