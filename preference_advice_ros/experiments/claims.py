@@ -160,7 +160,8 @@ class Checker:
         holds = significant if expect_difference else not significant
         note = '' if expect_difference else ' (no difference found = holds)'
         evidence = (f'{what}: {label_a} {_fmt(test.mean_a)} vs {label_b} {_fmt(test.mean_b)}; '
-                    f'Wilcoxon signed-rank {alternative} {_p(test)}{note}; {test.n_a} trials')
+                    f'Wilcoxon signed-rank {alternative} {_p(test)}{note}; '
+                    f'{test.n_a} trial{"s" if test.n_a != 1 else ""}')
         return ClaimResult(key, figure, statement, holds, evidence, [test],
                            test.min_p >= self.alpha)
 

@@ -38,15 +38,20 @@ def _smooth(values: np.ndarray, settings: StatsSettings) -> np.ndarray:
     return stats.moving_average(values, settings.moving_average, settings.moving_average_mode)
 
 
-def _finish(ax: plt.Axes, title: str, ylabel: str, settings: StatsSettings,
-            trials: int) -> None:
+def _finish(ax: plt.Axes, title: str, ylabel: str, settings: StatsSettings, trials: int,
+            band: bool = True) -> None:
     ax.set_xlabel('Run')
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
     ax.grid(True, alpha=0.3)
     ax.legend(loc='best', fontsize=8)
-    ax.text(0.99, 0.01, f'{trials} trials, {settings.moving_average}-run moving average',
-            transform=ax.transAxes, ha='right', va='bottom', fontsize=7, color='0.4')
+    note = (f'{trials} trial{"s" if trials != 1 else ""}, '
+            f'{settings.moving_average}-run moving average')
+    if band:
+        note += f'; shaded: {settings.confidence:.0%} confidence interval of the mean'
+    # below the axes, so that it never hides a curve
+    ax.text(0.0, -0.13, note, transform=ax.transAxes, ha='left', va='top', fontsize=7,
+            color='0.4')
 
 
 def _save(fig: plt.Figure, path: Path) -> Path:
@@ -92,8 +97,6 @@ def mean_figure(path: Path, title: str, conditions: Sequence[ConditionData], met
         ax.fill_between(x, low, high, color=line.get_color(), alpha=0.18, linewidth=0)
         trials = max(trials, data.trials)
     _finish(ax, title, YLABELS[metric], settings, trials)
-    ax.text(0.99, 0.06, f'shaded: {settings.confidence:.0%} confidence interval of the mean',
-            transform=ax.transAxes, ha='right', va='bottom', fontsize=7, color='0.4')
     return _save(fig, path)
 
 
@@ -106,7 +109,7 @@ def std_figure(path: Path, title: str, conditions: Sequence[ConditionData], metr
         curve = _smooth(stats.std_over_trials(data.metrics[metric]), settings)
         ax.plot(_runs_axis(curve.size), curve, label=data.spec.label, linewidth=1.4)
         trials = max(trials, data.trials)
-    _finish(ax, title, STD_YLABELS[metric], settings, trials)
+    _finish(ax, title, STD_YLABELS[metric], settings, trials, band=False)
     return _save(fig, path)
 
 

@@ -121,7 +121,7 @@ def render(options: SuiteOptions, sections: list[Section]) -> str:
             lines.append(f'- `{c.name}` ({c.label}): robots {" ".join(c.robot_types)}, '
                          f'mechanism {c.mechanism}, advisers: '
                          f'{" and ".join(advisers) if advisers else "none"}; {c.runs} runs '
-                         f'x {data.trials} trials.')
+                         f'x {data.trials} trial{"s" if data.trials != 1 else ""}.')
         lines.append('')
         for path in section.figures:
             rel = os.path.relpath(path, options.out)
