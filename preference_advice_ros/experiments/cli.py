@@ -14,10 +14,12 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import traceback
 from collections.abc import Sequence
 from pathlib import Path
 
 from preference_advice_ros.experiments import backends
+from preference_advice_ros.experiments.jobs import JobError
 from preference_advice_ros.experiments.settings import (
     load_settings,
     load_stats_settings,
@@ -106,6 +108,13 @@ def run_command(options: SuiteOptions) -> int:
     except KeyboardInterrupt:
         print(f'\ninterrupted; completed trials are kept in {out}.', file=sys.stderr)
         return 130
+    except JobError as error:
+        cause = error.__cause__
+        if cause is not None:  # the worker's traceback, for a bug report
+            traceback.print_exception(cause, file=sys.stderr)
+        print(f'preference-advice experiments: {error}; completed trials are kept in {out}',
+              file=sys.stderr)
+        return 1
     except (ValueError, FileNotFoundError) as error:
         print(f'preference-advice experiments: {error}', file=sys.stderr)
         return 1

@@ -211,8 +211,19 @@ def run_trial_job(job: TrialJob, progress: Progress | None = None) -> dict[str, 
             'cpu_seconds': cpu}
 
 
+class JobError(RuntimeError):
+    """A job failed; the message names the job and the original error."""
+
+
 def execute(job: ExpertJob | TrialJob, progress: Progress | None = None) -> dict[str, Any]:
-    """Run a job of either kind."""
-    if isinstance(job, ExpertJob):
-        return run_expert(job, progress)
-    return run_trial_job(job, progress)
+    """Run a job of either kind.
+
+    Raises:
+        JobError: Naming the job, when it fails for any reason but an interrupt.
+    """
+    try:
+        if isinstance(job, ExpertJob):
+            return run_expert(job, progress)
+        return run_trial_job(job, progress)
+    except Exception as error:
+        raise JobError(f'{job.label()} failed: {type(error).__name__}: {error}') from error

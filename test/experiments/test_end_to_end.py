@@ -232,3 +232,17 @@ def test_ctrl_c_stops_cleanly_keeps_completed_trials_and_exits_130(tmp_path, wai
     assert 1 <= len(files) < 12
     for path in files:
         assert len(results.read_json(path)['runs']) == 6
+
+
+def test_a_failing_trial_is_reported_by_name_with_exit_code_1(tmp_path, capsys):
+    from preference_advice_ros.experiments import backends, cli
+
+    def broken(spec):
+        raise RuntimeError('no world node answers')
+
+    backends.register_backend('broken-for-test', broken)
+    options = SuiteOptions(Settings(**TINY), (1,), tmp_path, 1, 'broken-for-test',
+                           StatsSettings())
+    assert cli.run_command(options) == 1
+    err = capsys.readouterr().err
+    assert 'exp1 ' in err and 'trial 0 failed: RuntimeError: no world node answers' in err
