@@ -16,10 +16,13 @@ import argparse
 import os
 import sys
 import tempfile
+import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
-from preference_advice_ros.experiments import results
+from preference_advice_ros.experiments import loop, results
+from preference_advice_ros.experiments.protocols import RobotRun
 from preference_advice_ros.experiments.settings import Settings, load_settings
 from preference_advice_ros.experiments.suite import Plan, SuiteOptions, plan, run_suite
 
@@ -67,6 +70,98 @@ def _suite_robot_steps(paper: Settings, sources: Sequence[Path],
     return total, exact / total if total else 0.0
 
 
+class _NullStep:
+    __slots__ = ('states', 'rewards', 'done', 'finished', 'truncated', 'iteration')
+
+    def __init__(self, n: int) -> None:
+        self.states, self.rewards, self.done = [0] * n, [1.0] * n, [False] * n
+        self.finished = self.truncated = False
+        self.iteration = 0
+
+
+class _NullWorld:
+    """A world that costs nothing: the loop's own overhead is all that is left."""
+
+    def __init__(self, n: int, cap: int) -> None:
+        self.n, self.cap, self.i = n, cap, 0
+        self.result = _NullStep(n)
+
+    def reset(self, seed: int) -> list[int]:
+        self.i = 0
+        self.result.truncated = False
+        return [0] * self.n
+
+    def step(self, actions: Sequence[int | None]) -> _NullStep:
+        self.i += 1
+        self.result.truncated = self.i >= self.cap
+        return self.result
+
+    def metrics(self) -> Any:
+        from types import SimpleNamespace
+
+        return SimpleNamespace(iterations=self.i, effort=[self.i] * self.n,
+                               reward=[float(self.i)] * self.n)
+
+    def close(self) -> None:
+        pass
+
+
+class _NullTeam:
+    """A team of four robots that decide in no time."""
+
+    def __init__(self, n: int) -> None:
+        self.actions = [0] * n
+        self.n = n
+
+    def begin_run(self, run: int) -> None:
+        pass
+
+    def learn(self, states: Sequence[int], rewards: Sequence[float],
+              done: Sequence[bool]) -> None:
+        pass
+
+    def act(self, states: Sequence[int], done: Sequence[bool]) -> list[int | None]:
+        return self.actions
+
+    def end_run(self, states: Sequence[int], rewards: Sequence[float],
+                done: Sequence[bool]) -> list[RobotRun]:
+        return [RobotRun(1, 0, 0, 0.0)] * self.n
+
+    def close(self) -> None:
+        pass
+
+
+def loop_overhead_seconds(iterations: int = 200_000) -> float:
+    """Seconds per iteration spent in the runner's loop itself (null team and world)."""
+    names = tuple(f'robot_{i}' for i in range(4))
+    team, world = _NullTeam(4), _NullWorld(4, 4000)
+    start = time.perf_counter()
+    loop.run_trial(team, world, 1, max(1, iterations // 4000), names, True)
+    return (time.perf_counter() - start) / (max(1, iterations // 4000) * 4000)
+
+
+def team_overhead_seconds(iterations: int = 200_000) -> float:
+    """Seconds per iteration in the embedded team's two phases around 4 no-op agents."""
+    from preference_advice_ros.experiments.backends import EmbeddedTeam
+
+    team = EmbeddedTeam.__new__(EmbeddedTeam)  # only the phase wrappers, no real agents
+
+    def learn(state: int, reward: float, terminal: bool) -> None:
+        pass
+
+    def act(state: int, advisers: Sequence[Any]) -> int:
+        return 0
+
+    team._learns = [learn] * 4
+    team._acts = [(act, ())] * 4
+    states, rewards, done = [0] * 4, [0.0] * 4, [False] * 4
+    start = time.perf_counter()
+    for _ in range(iterations):
+        team.learn(states, rewards, done)
+        team.act(states, done)
+    return (time.perf_counter() - start) / iterations
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the benchmark; print `name: value` lines."""
     p = argparse.ArgumentParser(prog='python -m preference_advice_ros.experiments.bench')
@@ -95,6 +190,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     cores = len(os.sched_getaffinity(0)) if hasattr(os, 'sched_getaffinity') else os.cpu_count()
     total, measured = _suite_robot_steps(paper, args.sources, per_run)
     print(f'robot_steps_per_cpu_second: {rate:.0f}')
+    overhead = loop_overhead_seconds() + team_overhead_seconds()
+    print(f'runner_us_per_iteration_4_robots: {overhead * 1e6:.2f}')
+    print(f'runner_share_of_time_4_robots: {overhead / (4 / rate):.4f}')
     print(f'sample_robot_steps: {result.robot_steps}')
     print(f'sample_wall_seconds: {result.seconds:.1f}')
     print(f'suite_robot_steps_estimate: {total:.0f}')
