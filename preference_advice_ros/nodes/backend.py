@@ -26,6 +26,7 @@ from __future__ import annotations
 import itertools
 import logging
 import os
+import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -100,16 +101,55 @@ class _Graph:
 _ATTACHED: dict[str, Any] = {}
 
 
+class _Say:
+    """Warnings and progress to an rclpy logger when attached, else to `logging`."""
+
+    logger: Any = None
+
+    def info(self, text: str) -> None:
+        if self.logger is not None:
+            self.logger.info(text)
+        else:
+            _log.info(text)
+
+    def warning(self, text: str) -> None:
+        if self.logger is not None:
+            self.logger.warning(text)
+        else:
+            _log.warning(text)
+
+
+_say = _Say()
+_STOP = threading.Event()
+
+
+def _check_stop() -> None:
+    if _STOP.is_set():
+        raise KeyboardInterrupt('the coordinator was asked to stop')
+
+
 def attach(graph: GraphClient, prefix: str = '', timeouts: Timeouts | None = None,
-           respawn_experts: bool = True) -> None:
-    """Make every following trial use the running team under `prefix` through `graph`."""
+           logger: Any = None, stop: threading.Event | None = None) -> None:
+    """Make every following trial use the running team under `prefix` through `graph`.
+
+    Args:
+        graph: The client of the coordinator's node.
+        prefix: The team's namespace prefix ('' for /robot_<i> and /world).
+        timeouts: How long to wait for calls, start-up and recovery.
+        logger: An rclpy logger for warnings and progress (default: `logging`).
+        stop: Set it to stop the runner at its next call (KeyboardInterrupt in the runner).
+    """
+    global _STOP
     _ATTACHED.update(graph=_Graph(prefix, graph, owns_rclpy=False),
                      timeouts=timeouts or Timeouts())
+    _say.logger = logger
+    _STOP = stop if stop is not None else threading.Event()
 
 
 def detach() -> None:
     """Undo `attach`."""
     _ATTACHED.clear()
+    _say.logger = None
 
 
 def _expert_namespace(prefix: str, k: int) -> str:
@@ -175,20 +215,22 @@ class RosWorld:
                           self._timeouts.call)
 
     def _guarded(self, action):  # noqa: ANN001, ANN202
+        _check_stop()
         try:
             return action()
         except CallError as error:
-            _log.warning('world failed (%s); waiting for it to come back', error)
+            _say.warning(f'world failed ({error}); waiting for it to come back')
         deadline = time.monotonic() + self._timeouts.recover
         while True:
+            _check_stop()
             try:
                 self._configure()
                 self._reset()
                 for wire in self._journal:  # the arena is deterministic: replay the run
                     self._step(wire)
                 result = action()
-                _log.warning('world recovered; run %d replayed to iteration %d', self._run,
-                             len(self._journal))
+                _say.warning(f'world recovered; run {self._run} replayed to iteration '
+                             f'{len(self._journal)}')
                 return result
             except CallError as error:
                 if time.monotonic() >= deadline:
@@ -284,16 +326,17 @@ class RosTeam:
 
     def _recover(self, error: CallError) -> None:
         """Wait for the failed robot, roll every robot back, replay the current run."""
-        _log.warning('%s failed in run %d (%s); waiting up to %g s for it to come back',
-                     error.service, self._run, error.reason, self._timeouts.recover)
+        _say.warning(f'{error.service} failed in run {self._run} ({error.reason}); waiting '
+                     f'up to {self._timeouts.recover:g} s for it to come back')
         deadline = time.monotonic() + self._timeouts.recover
         while True:
+            _check_stop()
             try:
                 self._configure(restore_runs=self._completed)
                 self._replay()
-                _log.warning('team recovered: rolled back to the end of run %d and replayed '
-                             '%d phases of run %d', self._completed - 1, len(self._journal),
-                             self._run)
+                _say.warning(f'team recovered: every robot rolled back to its checkpoint after '
+                             f'{self._completed} run(s); replayed {len(self._journal)} phases '
+                             f'of run {self._run}')
                 return
             except CallError as again:
                 if time.monotonic() >= deadline:
@@ -325,6 +368,7 @@ class RosTeam:
 
     def _guarded(self, phase: str, args: tuple, call):  # noqa: ANN001, ANN202
         while True:
+            _check_stop()
             try:
                 result = call(*args)
                 break
@@ -402,9 +446,9 @@ class RosTeam:
         unavailable = sum(int(r.unavailable_advice) for r in responses)
         self.unavailable += unavailable
         if unavailable:
-            _log.warning('run %d of %s: %d advice requests went unanswered (adviser '
-                         'unavailable); this run differs from the embedded backend',
-                         self._run, self._trial, unavailable)
+            _say.warning(f'run {self._run} of {self._trial}: {unavailable} advice requests '
+                         'went unanswered (adviser unavailable); this run can differ from the '
+                         'embedded backend')
         if self.world is not None:
             self._publish(runs)
         return runs
@@ -426,6 +470,9 @@ class RosTeam:
         exp, condition, trial = self._spec.key
         self._graph.metrics.publish(conversions.run_metrics_message(
             int(exp), str(condition), int(trial), self._run, record))
+        _say.info(f'exp {exp} {condition} trial {trial} run {self._run}: '
+                  f'{record.iterations} iterations, effort {record.effort}, avg reward '
+                  f'{record.avg_reward:.3f}')
 
     def close(self) -> None:
         """Nothing to release here; the backend stops what it started."""

@@ -32,17 +32,24 @@ class CallError(RuntimeError):
 class GraphClient:
     """A node in a background executor thread, for service calls from ordinary code."""
 
-    def __init__(self, name: str, context: Any = None) -> None:
-        """Create the node and start spinning it.
+    def __init__(self, name: str, context: Any = None, node: Node | None = None) -> None:
+        """Create the node and start spinning it, or use a node someone else spins.
 
         Args:
-            name: The node's name.
+            name: The node's name (ignored when `node` is given).
             context: An rclpy context (default: the global one; `rclpy.init` must be done).
+            node: An existing node spun by its owner's executor (for example the coordinator
+                node, which spins in its `main`); then no thread is started here.
         """
+        self._clients: dict[tuple[type, str], Any] = {}
+        if node is not None:
+            self.node = node
+            self._executor = None
+            self._thread = None
+            return
         self.node = Node(name, context=context)
         self._executor = SingleThreadedExecutor(context=context)
         self._executor.add_node(self.node)
-        self._clients: dict[tuple[type, str], Any] = {}
         self._thread = threading.Thread(target=self._spin, name=f'{name}-spin', daemon=True)
         self._thread.start()
 
@@ -138,7 +145,9 @@ class GraphClient:
         return responses
 
     def close(self) -> None:
-        """Stop spinning and destroy the node."""
+        """Stop spinning and destroy the node (not a node given by its owner)."""
+        if self._executor is None:
+            return
         self._executor.shutdown(timeout_sec=1.0)
         self._thread.join(timeout=2.0)
         self.node.destroy_node()

@@ -529,12 +529,14 @@ def main(args: list[str] | None = None) -> int:
     rclpy.init(args=args)
     node = None
     advice_executor = None
+    advice_thread = None
     try:
         node = RobotNode()
         advice_executor = SingleThreadedExecutor()
         advice_executor.add_node(node.advice_node)
-        threading.Thread(target=_spin_advice, args=(advice_executor,), daemon=True,
-                         name='advice').start()
+        advice_thread = threading.Thread(target=_spin_advice, args=(advice_executor,),
+                                         daemon=True, name='advice')
+        advice_thread.start()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
@@ -546,6 +548,8 @@ def main(args: list[str] | None = None) -> int:
     finally:
         if advice_executor is not None:
             advice_executor.shutdown(timeout_sec=1.0)
+        if advice_thread is not None:
+            advice_thread.join(timeout=2.0)
         if node is not None:
             node.advice_node.destroy_node()
             node.destroy_node()

@@ -1,0 +1,189 @@
+"""`preference-advice team`: start a whole team without ros2cli/launch, run experiments, stop.
+
+    preference-advice team --robots S-NR F-NR S-R F-R --exp 2 --runs 3
+
+Starts world_node, one robot_node process per robot (/robot_0 ... in robot order) and
+coordinator_node, forwards every process's log lines prefixed with its name, and stops them
+all (SIGINT, then SIGTERM, then SIGKILL) when the coordinator is done, on Ctrl-C, or when a
+process fails to start. A robot or the world that dies while the experiments run is started
+again (`--no-respawn` to disable); the coordinator rolls the team back to the last completed
+run and replays, so the results are those of an undisturbed run.
+
+Without --exp it starts the world and the robots only and keeps them up until Ctrl-C, for a
+coordinator, the monitor or calls made by hand. With a full ROS 2 install use
+launch/team.launch.py instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+import time
+from collections.abc import Sequence
+
+from preference_advice_ros.nodes.handlers import ROBOT_TYPES
+from preference_advice_ros.nodes.processes import (
+    NODE_MODULES,
+    NodeProcess,
+    ros_args,
+    stop_all,
+)
+
+
+def parser() -> argparse.ArgumentParser:
+    """The command's argument parser."""
+    p = argparse.ArgumentParser(prog='preference-advice team', description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument('--robots', nargs='+', choices=ROBOT_TYPES, metavar='TYPE',
+                   default=['S-NR'] * 4,
+                   help=f'robot types in robot order, from {" ".join(ROBOT_TYPES)} '
+                        '(default: four S-NR, experiment 1)')
+    p.add_argument('--exp', type=int, nargs='+', choices=(1, 2, 3, 4, 5), metavar='N',
+                   help='experiments for the coordinator; without it no coordinator starts')
+    p.add_argument('--trials', type=int, default=0, help='trials per condition (0: config)')
+    p.add_argument('--runs', type=int, default=0, help='runs per trial (0: config)')
+    p.add_argument('--seed', type=int, default=-1, help='experiment seed (-1: config)')
+    p.add_argument('--max-iterations', type=int, default=0,
+                   help='iteration cap of a run (0: config, paper 4000)')
+    p.add_argument('--quick', action='store_true', help="the runner's --quick preset")
+    p.add_argument('--out', default='results', help='output folder (default results)')
+    p.add_argument('--prefix', default='', help='namespace prefix of the team (default /)')
+    p.add_argument('--advice-timeout', type=float, default=None,
+                   help='seconds an adviser may take (default: config/team.yaml)')
+    p.add_argument('--checkpoint-dir', default='',
+                   help="robots' checkpoint folder (default $ROS_HOME/...)")
+    p.add_argument('--params-file', action='append', default=[],
+                   help='extra ROS parameter file for every node (after the config files)')
+    p.add_argument('--domain', type=int, default=None,
+                   help='ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID, else a free one)')
+    p.add_argument('--no-respawn', action='store_true',
+                   help='do not restart a robot or world process that dies')
+    return p
+
+
+def _config_files(kind: str) -> list[str]:
+    from preference_advice_ros.config import config_dir
+
+    folder = config_dir()
+    return [str(folder / f'{kind}_node.yaml'), str(folder / 'team.yaml')]
+
+
+class Team:
+    """The processes of one team, started and watched by the launcher."""
+
+    def __init__(self, args: argparse.Namespace) -> None:
+        """Remember what to start (`start` starts it)."""
+        self.args = args
+        self.specs: dict[str, tuple[str, list[str]]] = {}
+        prefix = args.prefix.rstrip('/')
+        robot_params: dict = {'team_size': len(args.robots)}
+        if args.advice_timeout is not None:
+            robot_params['advice_timeout'] = args.advice_timeout
+        if args.checkpoint_dir:
+            robot_params['checkpoint_dir'] = args.checkpoint_dir
+        self.specs['world'] = (NODE_MODULES['world_node'], ros_args(
+            prefix or None, {'robot_types': list(args.robots)},
+            _config_files('world') + args.params_file))
+        for i, robot_type in enumerate(args.robots):
+            self.specs[f'robot_{i}'] = (NODE_MODULES['robot_node'], ros_args(
+                f'{prefix}/robot_{i}', {**robot_params, 'robot_id': i,
+                                        'robot_type': robot_type},
+                _config_files('robot') + args.params_file))
+        self.coordinator_args: list[str] | None = None
+        if args.exp:
+            values = {'experiments': list(args.exp), 'trials': args.trials, 'runs': args.runs,
+                      'seed': args.seed, 'max_iterations': args.max_iterations,
+                      'quick': args.quick, 'out': os.path.abspath(args.out),
+                      'prefix': prefix}
+            self.coordinator_args = ros_args(prefix or None, values, args.params_file)
+        self.processes: dict[str, NodeProcess] = {}
+        self.restarts = 0
+
+    def start(self) -> None:
+        """Start the world and the robots, then (when asked for) the coordinator."""
+        for name, (module, args) in self.specs.items():
+            self._start(name, module, args)
+        if self.coordinator_args is not None:
+            self._start('coordinator', NODE_MODULES['coordinator_node'], self.coordinator_args)
+
+    def _start(self, name: str, module: str, args: list[str]) -> None:
+        process = NodeProcess(name, module, args)
+        self.processes[name] = process
+        print(f'[team] {name} started, pid {process.pid}', flush=True)
+
+    def watch(self) -> int:
+        """Wait for the coordinator (or Ctrl-C); restart crashed nodes; return the exit code."""
+        coordinator = self.processes.get('coordinator')
+        while True:
+            if coordinator is not None and not coordinator.running():
+                return int(coordinator.popen.returncode or 0)
+            for name, (module, args) in self.specs.items():
+                process = self.processes[name]
+                if process.running():
+                    continue
+                code = process.popen.returncode
+                if code == 2 and len(process.lines) < 50 and self.restarts == 0:
+                    print(f'[team] {name} refused to start (exit code 2); stopping the team',
+                          flush=True)
+                    return 2
+                if self.args.no_respawn:
+                    if coordinator is None:
+                        print(f'[team] {name} exited with {code}; stopping the team',
+                              flush=True)
+                        return 1
+                    continue
+                self.restarts += 1
+                print(f'[team] {name} exited with {code}; starting it again', flush=True)
+                self._start(name, module, args)
+            time.sleep(0.1)
+
+    def stop(self) -> None:
+        """Stop every process: the coordinator first, then the robots and the world."""
+        coordinator = self.processes.get('coordinator')
+        if coordinator is not None:
+            coordinator.stop(timeout=20.0)
+        stop_all([p for n, p in self.processes.items() if n != 'coordinator'])
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the launcher; return the coordinator's exit code (130 on Ctrl-C)."""
+    args = parser().parse_args(list(argv) if argv is not None else None)
+    for name in ('trials', 'runs', 'max_iterations'):
+        if getattr(args, name) < 0:
+            parser().error(f'--{name.replace("_", "-")} must be >= 0')
+    import contextlib
+
+    with contextlib.ExitStack() as stack:
+        if args.domain is not None:
+            os.environ['ROS_DOMAIN_ID'] = str(args.domain)
+        elif not os.environ.get('ROS_DOMAIN_ID'):
+            import domain_coordinator
+
+            os.environ['ROS_DOMAIN_ID'] = str(stack.enter_context(
+                domain_coordinator.domain_id()))
+        print(f'[team] ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}: world, '
+              f'{len(args.robots)} robots ({" ".join(args.robots)})'
+              + (f', coordinator for experiment(s) {" ".join(map(str, args.exp))}'
+                 if args.exp else '; Ctrl-C to stop'), flush=True)
+        team = Team(args)
+        previous = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(
+            KeyboardInterrupt()))
+        code = 130
+        try:
+            team.start()
+            code = team.watch()
+        except KeyboardInterrupt:
+            print('[team] interrupted; stopping every node', flush=True)
+            code = 130
+        finally:
+            team.stop()
+            signal.signal(signal.SIGTERM, previous)
+        codes = {name: p.popen.returncode for name, p in team.processes.items()}
+        print(f'[team] stopped: {codes}', flush=True)
+        return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())
