@@ -16,8 +16,9 @@ suite:
   # project: per trial rather than one set per experiment seed, so that the 15 trials are
   # independent replicates of the whole experiment (a claim such as "the 100-run expert
   # becomes the most relevant" is then tested over 15 independently trained experts, not one
-  # lucky or unlucky expert). It costs 15 x 4 single-robot trainings of 100 runs, about 3 %
-  # of the suite's robot-steps, and the trainings run in parallel like the trials.
+  # lucky or unlucky expert). It costs 15 x 4 single-robot trainings of 100 runs, about 5 %
+  # of the suite's robot-steps (measured: ~0.64 M of ~12 M per trial), and the trainings run
+  # in parallel like the trials.
   # 'seed' = one set of experts per experiment seed, shared by every trial (15x cheaper).
   experts_per: trial
   # project: conditions the paper says are identical are computed once and shared:
