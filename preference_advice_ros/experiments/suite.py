@@ -10,6 +10,8 @@ or the order in which trials finish.
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import hashlib
 import multiprocessing
 import os
@@ -19,7 +21,7 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -364,6 +366,43 @@ def run_suite(options: SuiteOptions,
                          'worker processes cannot find; register it by import path '
                          "('module:function') or use --jobs 1")
     options.out.mkdir(parents=True, exist_ok=True)
+    with _lock(options.out):
+        return _run_locked(options, say, start)
+
+
+@contextlib.contextmanager
+def _lock(out: Path) -> Iterator[None]:
+    """Hold DIR/.lock so that two suites never write the same folder at once."""
+    path = out / '.lock'
+    handle = open(path, 'a+', encoding='utf-8')  # held, and locked, for the whole run
+    try:
+        try:
+            fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.seek(0)
+            owner = handle.read().strip() or 'another process'
+            raise ValueError(f'{out} is in use by another `preference-advice experiments` '
+                             f'({owner}); wait for it or use another --out') from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f'pid {os.getpid()}\n')
+        handle.flush()
+        _remove_stale_temp_files(out)
+        yield
+    finally:
+        handle.close()  # releases the lock
+
+
+def _remove_stale_temp_files(out: Path) -> None:
+    """Temp files of writes that a kill interrupted (only safe while holding the lock)."""
+    for pattern in ('exp*/trials/*/.*.tmp', 'experts/*/*/.*.tmp', 'exp*/.*.tmp', '.*.tmp'):
+        for path in out.glob(pattern):
+            with contextlib.suppress(OSError):
+                path.unlink()
+
+
+def _run_locked(options: SuiteOptions, say: Callable[[str], None],
+                start: float) -> SuiteResult:
     the_plan = plan(options)
 
     todo: list[jobs.ExpertJob | jobs.TrialJob] = []
@@ -381,8 +420,9 @@ def run_suite(options: SuiteOptions,
             kept += 1
         else:
             todo.append(job)
-    needs = {ident: {expert_ident[k] for k in deps if expert_ident[k] in
-                     {j.ident for j in todo}} for ident, deps in the_plan.needs.items()}
+    pending = {j.ident for j in todo}
+    needs = {ident: {expert_ident[k] for k in deps if expert_ident[k] in pending}
+             for ident, deps in the_plan.needs.items()}
     total_runs = sum(job.runs for job in todo)
     if kept:
         say(f'{kept} job(s) already complete in {options.out}, {len(todo)} to run')
@@ -390,8 +430,8 @@ def run_suite(options: SuiteOptions,
     for job in todo:
         progress.labels[job.ident] = job.label()
     try:
-        steps, cpu = _run_jobs(todo, needs, backends.max_jobs(options.backend, options.jobs),
-                          progress)
+        workers = backends.max_jobs(options.backend, options.jobs)
+        steps, cpu = _run_jobs(todo, needs, workers, progress)
     finally:
         progress.close()
     compute_seconds = time.perf_counter() - start

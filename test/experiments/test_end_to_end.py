@@ -246,3 +246,15 @@ def test_a_failing_trial_is_reported_by_name_with_exit_code_1(tmp_path, capsys):
     assert cli.run_command(options) == 1
     err = capsys.readouterr().err
     assert 'exp1 ' in err and 'trial 0 failed: RuntimeError: no world node answers' in err
+
+
+def test_two_suites_never_write_one_folder_and_stale_temp_files_go(tmp_path):
+    from preference_advice_ros.experiments import suite as suite_module
+
+    stale = tmp_path / 'exp1' / 'trials' / 'no_advice' / '.trial_000.json.abc.tmp'
+    stale.parent.mkdir(parents=True)
+    stale.write_text('half a file from a killed writer')
+    with suite_module._lock(tmp_path):
+        assert not stale.exists()
+        with pytest.raises(ValueError, match='in use by another'):
+            run_suite(_options(tmp_path, 1), on_message=lambda text: None)
