@@ -17,7 +17,7 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ('bench', 'core'): ('preference_advice_ros.core.bench', 'benchmark the learning core'),
     ('bench', 'world'): ('preference_advice_ros.world.bench', 'benchmark the arena'),
     ('bench', 'ros'): ('preference_advice_ros.nodes.bench', 'benchmark the ROS team'),
-    ('team',): ('preference_advice_ros.nodes.team', 'start a ROS team: world, robots, coordinator'),
+    ('team',): ('preference_advice_ros.nodes.team', 'start world, robots and coordinator'),
     ('monitor',): ('preference_advice_ros.nodes.monitor', "watch the team's topics live"),
     ('demo',): ('preference_advice_ros.nodes.demo', 'two robot processes exchange advice'),
 }
