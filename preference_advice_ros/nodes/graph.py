@@ -111,7 +111,7 @@ class GraphClient:
         for srv_type, service, request in calls:
             client = self.client(srv_type, service)
             if not client.service_is_ready() and not client.wait_for_service(
-                    timeout_sec=min(timeout, 1.0)):
+                    timeout_sec=timeout):
                 for other, done_client in futures:
                     done_client.remove_pending_request(other)
                 raise CallError(service, 'not on the graph')

@@ -17,6 +17,7 @@ import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+from preference_advice_ros.core.advice import check_advice
 from preference_advice_ros.core.interfaces import Advice
 
 #: The robot types of the paper (section 4): slow/fast, non-rugged/rugged.
@@ -156,7 +157,7 @@ def check_advice_reply(
     error = _bad_vector('preferences', preferences, n_actions)
     if error is not None:
         return None, error
-    if not math.isfinite(confidence) or not -_TOLERANCE <= confidence <= 1.0 + _TOLERANCE:
+    if not math.isfinite(confidence) or not 0.0 <= confidence <= 1.0:
         return None, f'confidence {confidence!r} is not in [0, 1]'
     if len(probabilities) != n_actions:
         return None, (f'probabilities has {len(probabilities)} values, expected '
@@ -168,10 +169,15 @@ def check_advice_reply(
         return None, f'probabilities sum to {math.fsum(probabilities)!r}, not 1'
     if not math.isfinite(q_sum):
         return None, f'q_sum {q_sum!r} is not finite'
-    return Advice(
+    advice = Advice(
         preferences=tuple(float(k) for k in preferences),
         confidence=float(confidence),
         known=bool(known),
         probabilities=tuple(float(p) for p in probabilities),
         q_sum=float(q_sum),
-    ), ''
+    )
+    try:  # the mechanism's own check, so that nothing accepted here can fail there
+        check_advice(advice, n_actions, adviser)
+    except ValueError as error:
+        return None, str(error)
+    return advice, ''

@@ -331,7 +331,7 @@ class RobotNode(Node):
 
     def _at_tick(self, tick: int) -> str:
         """Wait until this robot has learned `tick` (at most the advice timeout)."""
-        if tick == 0:
+        if tick == 0 or self.frozen:  # a frozen expert's table never changes
             return ''
         with self._tick_changed:
             if not self._tick_changed.wait_for(lambda: self.learned_tick >= tick,

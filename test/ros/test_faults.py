@@ -1,0 +1,108 @@
+"""Issue 6 faults: an adviser that dies, hangs, is slow or lies is unavailable, counted, and
+the advisee's run completes."""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+from pathlib import Path
+
+import pytest
+from preference_advice_interfaces.msg import AdviceEvent
+from preference_advice_interfaces.srv import (
+    BeginRun,
+    ChooseAction,
+    ConfigureRobot,
+    EndRun,
+    RequestAdvice,
+)
+
+READY = r'ready: mechanism'
+FAKE = Path(__file__).with_name('fake_adviser.py')
+ITERATIONS = 160
+FAULT_AT = 40
+
+
+def _advisee(start_robot, graph):  # noqa: ANN001, ANN202
+    """robot_0 asking robot_1 only (robot_1 plays a frozen expert: it is never driven)."""
+    robot = start_robot(0, team_size=1, advisers=['robot_1'])  # default 50 ms timeout
+    robot.wait_for_line(READY, 30)
+    graph.call(ConfigureRobot, '/robot_0/configure', ConfigureRobot.Request(
+        trial='faults', robot_type='S-NR', mechanism='preference', seed=3,
+        advisers=['robot_1'], adviser_namespaces=['/robot_1'], team=['robot_0'],
+        restore_runs=-1), 10)
+    return robot
+
+
+def _drive(graph, on_iteration=None):  # noqa: ANN001, ANN202
+    """One run of robot_0 over a few synthetic states; the advice events and the end."""
+    events: list[AdviceEvent] = []
+    graph.node.create_subscription(AdviceEvent, '/robot_0/advice_events', events.append, 500)
+    graph.call(BeginRun, '/robot_0/begin_run', BeginRun.Request(run=0), 30)
+    slowest = 0.0
+    for i in range(ITERATIONS):
+        if on_iteration is not None:
+            on_iteration(i)
+        start = time.monotonic()
+        graph.call(ChooseAction, '/robot_0/choose_action', ChooseAction.Request(
+            iteration=i, state=100 + i % 7, tick=i + 1, learn_first=True, has_reward=i > 0,
+            reward=1.0), 5)
+        slowest = max(slowest, time.monotonic() - start)
+    end = graph.call(EndRun, '/robot_0/end_run', EndRun.Request(
+        run=0, state=100, has_reward=True, reward=1.0), 30)
+    return events, end, slowest
+
+
+def _wait_events(events, wait_until):  # noqa: ANN001, ANN202
+    wait_until(lambda: len(events) == ITERATIONS, 10, 'every advice event')
+    return sorted(events, key=lambda e: e.iteration)
+
+
+@pytest.mark.parametrize('fault', ['dies', 'hangs'])
+def test_adviser_that_dies_or_hangs_is_unavailable_and_the_run_completes(
+        start_robot, graph, wait_until, fault):
+    _advisee(start_robot, graph)
+    adviser = start_robot(1, team_size=1)
+    adviser.wait_for_line(READY, 30)
+    graph.call(ConfigureRobot, '/robot_1/configure', ConfigureRobot.Request(
+        trial='faults', robot_type='S-NR', mechanism='none', seed=4, team=['robot_0'],
+        frozen=True, restore_runs=-1), 10)
+
+    def fault_at(i: int) -> None:
+        if i == FAULT_AT:
+            os.kill(adviser.pid, signal.SIGKILL if fault == 'dies' else signal.SIGSTOP)
+
+    try:
+        events, end, slowest = _drive(graph, fault_at)
+    finally:
+        if fault == 'hangs':
+            os.kill(adviser.pid, signal.SIGCONT)
+    events = _wait_events(events, wait_until)
+    before = [e for e in events if e.iteration < FAULT_AT]
+    after = [e for e in events if e.iteration > FAULT_AT + 1]
+    assert any('robot_1' in e.polled for e in before), 'robot_1 was never polled while alive'
+    assert all(e.unavailable == [] for e in before)
+    failed = [e for e in after if e.unavailable == ['robot_1']]
+    assert failed, 'the dead adviser was never counted unavailable'
+    assert all('robot_1' not in e.polled for e in after)  # its advice was never used
+    assert end.success and end.steps == ITERATIONS
+    assert end.unavailable_advice == sum(len(e.unavailable) for e in events)
+    assert slowest < 2.0  # every act phase went on without the adviser
+
+
+@pytest.mark.parametrize('mode', ['slow', 'nan', 'short', 'impostor'])
+def test_slow_or_malformed_adviser_answers_are_never_used(start_robot, spawn_python, graph,
+                                                          wait_until, mode):
+    fake = spawn_python(str(FAKE), mode, '0.2')
+    fake.wait_for_line('fake adviser ready', 30)
+    assert graph.wait_for([(RequestAdvice, '/robot_1/request_advice')], 20) == []
+    _advisee(start_robot, graph)
+    events, end, _ = _drive(graph)
+    events = _wait_events(events, wait_until)
+    asked = [e for e in events if e.requested or e.unavailable]
+    assert asked, 'robot_0 never asked for advice'
+    assert all(e.polled == [] and e.accepted == [] for e in events)
+    assert all(e.unavailable == ['robot_1'] for e in asked)
+    assert end.success and end.unavailable_advice == len(asked)
+    assert fake.wait_for_line(r'served \d+', 10)
