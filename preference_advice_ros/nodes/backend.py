@@ -519,10 +519,13 @@ def _start_experts(spec: TeamSpec, prefix: str, sink: Any) -> tuple[list[NodePro
                                                                     list[str]]:
     processes, namespaces = [], []
     for k, expert in enumerate(spec.experts):
-        ns = _expert_namespace(prefix, k)
+        # Numbered after the acting robots: an expert's robot name must differ from theirs
+        # (a robot never advises a requester of its own name).
+        index = len(spec.robots) + k
+        ns = _expert_namespace(prefix, index)
         processes.append(NodeProcess(
             f'expert_{k}', NODE_MODULES['robot_node'],
-            ros_args(ns, {'robot_id': k, 'robot_type': expert.robot_type,
+            ros_args(ns, {'robot_id': index, 'robot_type': expert.robot_type,
                           'mechanism': 'none', 'team_size': max(1, len(spec.robots)),
                           'frozen': True, 'publish': False}, team_params_files('robot')),
             sink=sink))

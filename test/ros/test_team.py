@@ -78,3 +78,22 @@ def test_robot_killed_mid_experiment_is_restarted_and_nothing_is_lost(spawn_pyth
     assert (out / 'runs.csv').read_bytes() == (embedded / 'runs.csv').read_bytes()
     assert (out / 'relevance.csv').read_bytes() == (embedded / 'relevance.csv').read_bytes()
     assert team.output.count('restored after 1 runs') == 4  # every robot rolled back
+
+
+def test_standalone_ros_backend_with_frozen_experts_equals_embedded(ros_env, tmp_path,
+                                                                      monkeypatch):
+    """`experiments --backend ros` alone: every trial starts its own world, robot and expert
+    processes (experiment 3: a novice advised by experts trained for 1, 2 and 3 runs)."""
+    monkeypatch.setenv('PREFERENCE_ADVICE_ROS_QUIET', '1')
+    settings = load_settings().replace(seed=SEED, trials=1, max_iterations=CAP, runs_team=RUNS,
+                                       runs_single=RUNS, expert_runs=(1, 2, 3))
+    outs = {}
+    for backend in ('embedded', 'ros'):
+        outs[backend] = tmp_path / backend
+        run_suite(SuiteOptions(settings, (3,), outs[backend], 1, backend,
+                               load_stats_settings()), on_message=lambda _: None)
+    for name in ('runs.csv', 'relevance.csv'):
+        ros = (outs['ros'] / 'exp3' / name).read_bytes()
+        assert ros == (outs['embedded'] / 'exp3' / name).read_bytes(), name
+    relevance = (outs['ros'] / 'exp3' / 'relevance.csv').read_text()
+    assert 'expert_S-NR_3' in relevance
