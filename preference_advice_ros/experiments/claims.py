@@ -10,8 +10,10 @@ test finds none (p >= alpha) - absence of evidence, said so in the report.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -33,6 +35,7 @@ class ClaimResult:
         evidence: The numbers behind the verdict, one line.
         tests: The tests done.
         underpowered: True when there are too few trials for the test to reach p < alpha.
+        testable: False when the data cannot be tested at all (for example too few runs).
     """
 
     key: str
@@ -42,10 +45,13 @@ class ClaimResult:
     evidence: str
     tests: list[Comparison] = field(default_factory=list)
     underpowered: bool = False
+    testable: bool = True
 
     @property
     def verdict(self) -> str:
         """'holds' / 'does not hold', with a warning when the test lacks trials."""
+        if not self.testable:
+            return 'not testable with these runs'
         text = 'holds' if self.holds else 'does not hold'
         return text + (' (too few trials for a significant test)' if self.underpowered else '')
 
@@ -64,9 +70,25 @@ def _span(settings: StatsSettings, stage: str) -> Spans:
         if stage == 'second_half':  # runs 101-200 of 200
             return slice(runs // 2, runs)
         if stage == 'after_transient':  # runs 51-200
-            return slice(stats.window(runs, settings.transient_runs, 'transient').stop, runs)
+            start = stats.window(runs, settings.transient_runs, 'transient').stop
+            if start >= runs:
+                raise ValueError(f'no runs after the transient stage with {runs} runs')
+            return slice(start, runs)
         raise ValueError(f'unknown stage {stage!r}')
     return make
+
+
+def _testable(method: Callable[..., ClaimResult]) -> Callable[..., ClaimResult]:
+    """A check whose data cannot be tested (too few runs, NaN) reports so, not a crash."""
+    @functools.wraps(method)
+    def check(self: Checker, key: str, figure: str, statement: str, *args: Any,
+              **kwargs: Any) -> ClaimResult:
+        try:
+            return method(self, key, figure, statement, *args, **kwargs)
+        except ValueError as error:
+            return ClaimResult(key, figure, statement, False, f'not testable: {error}', [],
+                               True, False)
+    return check
 
 
 def _fmt(value: float) -> str:
@@ -94,6 +116,7 @@ class Checker:
         """The runs of a stage for a given number of runs."""
         return _span(self.settings, name)
 
+    @_testable
     def differ(self, key: str, figure: str, statement: str, a: ConditionData,
                b: ConditionData, metric: str, stage: str, alternative: str) -> ClaimResult:
         """A's per-trial stage means are less / greater than b's (Mann-Whitney U)."""
@@ -110,6 +133,7 @@ class Checker:
         return ClaimResult(key, figure, statement, holds, evidence, [test, welch],
                            test.min_p >= self.alpha)
 
+    @_testable
     def same(self, key: str, figure: str, statement: str, a: ConditionData, b: ConditionData,
              metric: str, stage: str) -> ClaimResult:
         """No significant difference between a's and b's per-trial stage means."""
@@ -125,6 +149,7 @@ class Checker:
         return ClaimResult(key, figure, statement, holds, evidence, [test],
                            test.min_p >= self.alpha)
 
+    @_testable
     def std_lower(self, key: str, figure: str, statement: str, a: ConditionData,
                   b: ConditionData, metric: str, stage: str, expect_lower: bool) -> ClaimResult:
         """The std across trials of a is lower than b's at a stage's runs.
@@ -151,6 +176,7 @@ class Checker:
         under = a.trials < 3 or b.trials < 3 or test.min_p >= self.alpha
         return ClaimResult(key, figure, statement, holds, evidence, [test], under)
 
+    @_testable
     def paired(self, key: str, figure: str, statement: str, xa: np.ndarray, xb: np.ndarray,
                label_a: str, label_b: str, what: str, alternative: str,
                expect_difference: bool = True) -> ClaimResult:
@@ -170,7 +196,8 @@ def combine(key: str, figure: str, statement: str, parts: list[ClaimResult]) -> 
     """A claim that needs every part to hold."""
     return ClaimResult(key, figure, statement, all(p.holds for p in parts),
                        ' | '.join(p.evidence for p in parts),
-                       [t for p in parts for t in p.tests], any(p.underpowered for p in parts))
+                       [t for p in parts for t in p.tests], any(p.underpowered for p in parts),
+                       all(p.testable for p in parts))
 
 
 def _relevance_means(data: ConditionData, adviser: str, span: slice) -> np.ndarray:

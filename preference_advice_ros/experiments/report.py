@@ -71,6 +71,17 @@ def stage_table(section: Section, options: SuiteOptions) -> list[str]:
     return lines
 
 
+def _caveats(claims: list[ClaimResult]) -> str:
+    untestable = sum(not c.testable for c in claims)
+    weak = sum(c.testable and c.underpowered for c in claims)
+    notes = []
+    if untestable:
+        notes.append(f'{untestable} not testable with these runs')
+    if weak:
+        notes.append(f'{weak} with too few trials for a significant test')
+    return f' ({"; ".join(notes)})' if notes else ''
+
+
 def _escape(text: str) -> str:
     return text.replace('|', '\\|')
 
@@ -100,7 +111,8 @@ def render(options: SuiteOptions, sections: list[Section]) -> str:
         '(Mann-Whitney U between conditions, Wilcoxon signed-rank for paired values; see '
         '`preference_advice_ros/experiments/claims.py`). "No difference" claims hold when no '
         'significant difference is found, which is weaker evidence than a significant one.',
-        f'- **{held} of {len(all_claims)} claims hold.**',
+        f'- **{held} of {len(all_claims)} claims hold**'
+        f'{_caveats(all_claims)}.',
         '',
     ]
     if settings.trials < 5:

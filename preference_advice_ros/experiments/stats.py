@@ -100,8 +100,16 @@ def describe_window(span: slice) -> str:
 
 
 def window_means(values: np.ndarray, span: slice) -> np.ndarray:
-    """Each trial's mean over the runs of `span`: `[trials]`."""
-    return np.asarray(values, dtype=float)[:, span].mean(axis=1)
+    """Each trial's mean over the runs of `span`: `[trials]`.
+
+    Raises:
+        ValueError: If `span` holds none of the runs.
+    """
+    x = np.asarray(values, dtype=float)[:, span]
+    if x.shape[1] == 0:
+        raise ValueError(f'{describe_window(span)} holds no runs (the trials have '
+                         f'{np.asarray(values).shape[1]})')
+    return x.mean(axis=1)
 
 
 @dataclass(frozen=True, slots=True)

@@ -99,3 +99,16 @@ def test_two_trials_are_flagged_as_too_few():
                                                     'transient', 'less')
     assert not result.holds and result.underpowered
     assert 'too few trials' in result.verdict
+
+
+def test_too_few_runs_make_a_claim_untestable_not_a_crash():
+    na = _data(1, 'no_advice', _curve(3500, 1500, trials=3, runs=1))
+    pa = _data(1, 'preference_advice', _curve(500, 100, trials=3, runs=1), np.full((3, 1), 0.3))
+    ae = _data(1, 'advice_exchange', _curve(500, 100, trials=3, runs=1), np.full((3, 1), 0.3))
+    got = _by_key(claims.exp1_claims({'no_advice': na, 'preference_advice': pa,
+                                      'advice_exchange': ae},
+                                     claims.Checker(StatsSettings())))
+    assert not got['1.16'].holds and got['1.16'].underpowered
+    assert 'not testable' in got['1.16'].evidence
+    assert got['1.16'].verdict == 'not testable with these runs'
+    assert got['1.1'].testable
