@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from preference_advice_ros.experiments import jobs, results
-from preference_advice_ros.experiments.settings import Settings, StatsSettings
+from preference_advice_ros.experiments.settings import Settings, StatsSettings, load_settings
 from preference_advice_ros.experiments.suite import SuiteOptions, plan, run_suite
 
 REPO = Path(__file__).resolve().parents[2]
@@ -155,7 +155,7 @@ CRASH_SCRIPT = textwrap.dedent("""
     import os, sys
     from pathlib import Path
     from preference_advice_ros.experiments import backends, cli
-    from preference_advice_ros.experiments.settings import Settings, StatsSettings
+    from preference_advice_ros.experiments.settings import Settings, StatsSettings, load_settings
     from preference_advice_ros.experiments.suite import SuiteOptions
 
     out, crash_after = Path(sys.argv[1]), int(sys.argv[2])
@@ -230,8 +230,9 @@ def test_ctrl_c_stops_cleanly_keeps_completed_trials_and_exits_130(tmp_path, wai
     assert 'interrupted' in stderr and 'Rerun the same command' in stderr
     files = list(out.glob('exp1/trials/*/*.json'))
     assert 1 <= len(files) < 12
+    runs = load_settings(quick=True).runs_team
     for path in files:
-        assert len(results.read_json(path)['runs']) == 6
+        assert len(results.read_json(path)['runs']) == runs
 
 
 def test_a_failing_trial_is_reported_by_name_with_exit_code_1(tmp_path, capsys):
