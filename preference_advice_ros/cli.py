@@ -16,6 +16,8 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ('render',): ('preference_advice_ros.world.render', 'draw the arena (Fig. 1)'),
     ('bench', 'core'): ('preference_advice_ros.core.bench', 'benchmark the learning core'),
     ('bench', 'world'): ('preference_advice_ros.world.bench', 'benchmark the arena'),
+    ('bench', 'experiments'): ('preference_advice_ros.experiments.bench',
+                               'estimate the paper-scale suite time'),
     ('bench', 'ros'): ('preference_advice_ros.nodes.bench', 'benchmark the ROS team'),
     ('team',): ('preference_advice_ros.nodes.team', 'start world, robots and coordinator'),
     ('monitor',): ('preference_advice_ros.nodes.monitor', "watch the team's topics live"),
