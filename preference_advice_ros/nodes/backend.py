@@ -43,6 +43,7 @@ from preference_advice_interfaces.srv import (
     ResetWorld,
     StepWorld,
 )
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from preference_advice_ros.config import config_dir
 from preference_advice_ros.experiments.loop import make_record
@@ -64,6 +65,10 @@ def team_params_files(kind: str) -> list[str]:
     """The parameter files of a coordinated team's `kind` node ('robot' or 'world')."""
     folder = config_dir()
     return [str(folder / f'{kind}_node.yaml'), str(folder / 'team.yaml')]
+
+#: run_metrics keeps the last 1000 runs for late subscribers (a monitor started mid-way).
+METRICS_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 #: Environment variable with the namespace prefix of a running team to attach to ('' = /).
 ATTACH_ENV = 'PREFERENCE_ADVICE_ROS_ATTACH'
@@ -95,7 +100,7 @@ class _Graph:
         self.client = graph
         self.owns_rclpy = owns_rclpy
         self.metrics = graph.node.create_publisher(RunMetrics, f'{self.prefix}/{metrics_topic}',
-                                                   10)
+                                                   METRICS_QOS)
 
 
 _ATTACHED: dict[str, Any] = {}

@@ -11,6 +11,7 @@ from preference_advice_interfaces.msg import AdviceEvent, RunMetrics
 
 from preference_advice_ros.experiments.settings import load_settings, load_stats_settings
 from preference_advice_ros.experiments.suite import SuiteOptions, run_suite
+from preference_advice_ros.nodes.backend import METRICS_QOS
 
 # Small enough to keep the suite fast, the same for both backends (the cap is part of the
 # experiment, not of the backend).
@@ -38,9 +39,14 @@ def _team(spawn_python, tmp_path, *extra: str):  # noqa: ANN001, ANN202
 def test_team_of_processes_equals_the_embedded_backend(spawn_python, graph, tmp_path,
                                                        embedded, wait_until):
     metrics: list[RunMetrics] = []
-    graph.node.create_subscription(RunMetrics, '/run_metrics', metrics.append, 50)
+    graph.node.create_subscription(RunMetrics, '/run_metrics', metrics.append, METRICS_QOS)
     team = _team(spawn_python, tmp_path)
+    monitor = spawn_python('-m', 'preference_advice_ros.nodes.monitor', '--once', '--robots',
+                           '4', '--timeout', '90')
+    assert monitor.wait(timeout=120) == 0, monitor.output
     assert team.wait(timeout=150) == 0, team.output
+    rows = [line for line in monitor.output.splitlines() if line.startswith('robot_')]
+    assert [r.split()[0] for r in rows] == ['robot_0', 'robot_1', 'robot_2', 'robot_3']
     out = tmp_path / 'ros' / 'exp1'
     assert (out / 'runs.csv').read_bytes() == (embedded / 'runs.csv').read_bytes()
     assert (out / 'relevance.csv').read_bytes() == (embedded / 'relevance.csv').read_bytes()
