@@ -7,7 +7,17 @@ learner:
   method: q_learning    # paper sec 4: Q-learning, eq 4; 'sarsa' = SARSA(0), eq 5 (sec 3.2)
   gamma: 0.3            # paper sec 4: discount factor
   sigma: 0.9            # paper sec 4: alpha = 1 / (1 + v_t(s))^sigma
-  p_min: 0.02           # paper sec 4: every action keeps probability >= 0.02 (notes: mixing)
+  p_min: 0.02           # paper sec 4: every action keeps probability >= 0.02
+  # paper sec 4: "a modified version of tau_t(s) in (16)" keeps p >= p_min. 'modified' =
+  # tau = ln((1 - n p_min)/v + n p_min) / (min Q - max Q), the authors' reference code
+  # (core/IndividualLearning.m, GLIE policy); p_min = 0 gives eq 16 exactly. 'mix' = eq 16 then
+  # mixed with uniform (the notes' first reading): measured 2-5x slower learning, see
+  # docs/learning-rate-and-temperature.md.
+  temperature: modified
+  # paper sec 4: alpha = 1/(1 + v_t(s))^sigma with v_t(s) the visits to STATE s (the notes
+  # agree; the paper wins). 'state_action' = per (s, a) updates as in the authors' older
+  # reference code (QLearning.m exp_table(s, a)): learns several times faster here.
+  alpha_visits: state
   q_init: 0.0           # paper sec 4: novices start with zero-initialised Q
 
 preference_advice:

@@ -345,7 +345,7 @@ class RobotAgent:
                 raise CheckpointError(
                     f'{path}: table of {learner_meta["n_states"]} x {learner_meta["n_actions"]}'
                     f', this robot has {self.learner.n_states} x {self.learner.n_actions}')
-            q, visits = self.learner.check_arrays(path, arrays)
+            learner_arrays = self.learner.check_arrays(path, arrays)
             mech_arrays = {k.split('.', 1)[1]: v for k, v in arrays.items()
                            if k.startswith('mechanism.')}
             # Validate the mechanism, generator and counters on scratch copies first.
@@ -368,7 +368,7 @@ class RobotAgent:
         except (KeyError, TypeError, ValueError, IndexError) as error:
             raise CheckpointError(f'{path}: malformed robot checkpoint ({error!r})') from None
         # Nothing can fail from here on.
-        self.learner.assign_arrays(q, visits)
+        self.learner.assign_arrays(learner_arrays)
         self.mechanism.load_state(meta['mechanism_state'], mech_arrays)
         self.rng.set_state(meta['rng'])
         self.exchange.set_state(meta['exchange'])

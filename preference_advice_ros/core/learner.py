@@ -102,7 +102,15 @@ class TabularLearner:
         self._p_min = float(self.params.p_min)
         self._sarsa = self.params.method == 'sarsa'
         self._alpha = [(1.0 + v) ** -self._sigma for v in range(_ALPHA_CACHE)]
-        self._boltzmann, self._preferences = fast_functions(self.n_actions)[:2]
+        self._boltzmann, self._preferences = fast_functions(
+            self.n_actions, self.params.temperature)[:2]
+        # Per (s, a) update counts, only when alpha decays per state-action pair.
+        self._sa: array.array[int] | None = None
+        self.sa_visits: np.ndarray | None = None
+        if self.params.alpha_visits == 'state_action':
+            self._sa = array.array('I', bytes(4 * self.n_states * self.n_actions))
+            self.sa_visits = np.frombuffer(self._sa, dtype=np.uint32).reshape(
+                self.n_states, self.n_actions)
 
     # --- reading -----------------------------------------------------------------------
 
@@ -133,10 +141,17 @@ class TabularLearner:
         k, psi = self._preferences(p)
         return make_advice(tuple(k), psi, v >= 1, tuple(p), math.fsum(row))
 
-    def alpha(self, s: int) -> float:
-        """Return the learning rate 1 / (1 + v_t(s))^sigma of state `s`."""
+    def alpha(self, s: int, a: int = 0) -> float:
+        """Return the learning rate 1 / (1 + v)^sigma the next update of (s, a) would use.
+
+        v is v_t(s), or the updates of (s, a) so far plus this one with
+        `alpha_visits: state_action`.
+        """
         self._check_state(s)
-        v = self._va[s]
+        if self._sa is not None:
+            v = min(self._sa[s * self.n_actions + a] + 1, _MAX_VISITS)
+        else:
+            v = self._va[s]
         return self._alpha[v] if v < _ALPHA_CACHE else (1.0 + v) ** -self._sigma
 
     def greedy_policy(self) -> np.ndarray:
@@ -163,7 +178,8 @@ class TabularLearner:
         """Apply one update of Q(s, a): eq 4 (Q-learning) or eq 5 (SARSA(0)).
 
         alpha = 1 / (1 + v_t(s))^sigma uses the visits counted so far (the lockstep loop
-        counts a state when the robot arrives in it, before it acts there).
+        counts a state when the robot arrives in it, before it acts there); with
+        `alpha_visits: state_action` v counts the updates of (s, a), this one included.
 
         Args:
             s: The state the action was taken in.
@@ -195,9 +211,16 @@ class TabularLearner:
                 target = r + self._gamma * self._qa[j + a_next]
             else:
                 target = r + self._gamma * max(self._qa[j:j + n].tolist())
-        v = self._va[s]
-        alpha = self._alpha[v] if v < _ALPHA_CACHE else (1.0 + v) ** -self._sigma
         i = s * n + a
+        sa = self._sa
+        if sa is None:
+            v = self._va[s]
+        else:  # the reference code's exp_table(s, a): updates of (s, a), this one included
+            v = sa[i]
+            if v < _MAX_VISITS:
+                v += 1
+                sa[i] = v
+        alpha = self._alpha[v] if v < _ALPHA_CACHE else (1.0 + v) ** -self._sigma
         qa = self._qa
         qa[i] = qa[i] + alpha * (target - qa[i])
         return qa[i]
@@ -215,26 +238,42 @@ class TabularLearner:
         """Forget everything: Q back to q_init, visits to 0."""
         self.q.fill(self.params.q_init)
         self.visits.fill(0)
+        if self.sa_visits is not None:
+            self.sa_visits.fill(0)
 
     # --- persistence -------------------------------------------------------------------
 
     def state_arrays(self) -> dict[str, np.ndarray]:
         """Return the arrays a checkpoint must hold (views, not copies)."""
-        return {'q': self.q, 'visits': self.visits}
+        arrays = {'q': self.q, 'visits': self.visits}
+        if self.sa_visits is not None:
+            arrays['sa_visits'] = self.sa_visits
+        return arrays
 
     def check_arrays(self, path: str | os.PathLike[str],
-                     arrays: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """Validate checkpoint arrays against this learner's shape and dtypes."""
-        q = expect_array(path, arrays, 'q', np.float32, (self.n_states, self.n_actions))
-        visits = expect_array(path, arrays, 'visits', np.uint32, (self.n_states,))
-        if not np.all(np.isfinite(q)):
-            raise CheckpointError(f'{path}: array q holds NaN or infinite values')
-        return q, visits
+                     arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Validate checkpoint arrays against this learner's shape and dtypes.
 
-    def assign_arrays(self, q: np.ndarray, visits: np.ndarray) -> None:
-        """Copy validated arrays in place (the hot-path buffers stay the same objects)."""
-        np.copyto(self.q, q)
-        np.copyto(self.visits, visits)
+        Returns:
+            The validated arrays, to hand to `assign_arrays`.
+        """
+        checked = {
+            'q': expect_array(path, arrays, 'q', np.float32, (self.n_states, self.n_actions)),
+            'visits': expect_array(path, arrays, 'visits', np.uint32, (self.n_states,)),
+        }
+        if not np.all(np.isfinite(checked['q'])):
+            raise CheckpointError(f'{path}: array q holds NaN or infinite values')
+        if self.sa_visits is not None:
+            checked['sa_visits'] = expect_array(path, arrays, 'sa_visits', np.uint32,
+                                                (self.n_states, self.n_actions))
+        return checked
+
+    def assign_arrays(self, checked: dict[str, np.ndarray]) -> None:
+        """Copy arrays validated by `check_arrays` in place (hot-path buffers stay the same)."""
+        np.copyto(self.q, checked['q'])
+        np.copyto(self.visits, checked['visits'])
+        if self.sa_visits is not None:
+            np.copyto(self.sa_visits, checked['sa_visits'])
 
     def meta(self) -> dict[str, object]:
         """Return the metadata a checkpoint records about this learner."""
@@ -255,8 +294,7 @@ class TabularLearner:
             CheckpointError: Naming the file and the problem.
         """
         _, arrays = read_checkpoint(path, KIND)
-        q, visits = self.check_arrays(path, arrays)
-        self.assign_arrays(q, visits)
+        self.assign_arrays(self.check_arrays(path, arrays))
 
     def __repr__(self) -> str:
         return (f'TabularLearner(n_states={self.n_states}, n_actions={self.n_actions}, '

@@ -100,7 +100,15 @@ class LearnerParams(_Params):
     """Exponent of the learning rate alpha = 1 / (1 + v_t(s))^sigma (paper section 4)."""
 
     p_min: float = 0.02
-    """Minimum probability of every action after mixing Boltzmann with uniform (section 4)."""
+    """Minimum probability every action keeps (paper section 4)."""
+
+    temperature: str = 'modified'
+    """How p_min enters eq 16: 'modified' tau (section 4's wording; the authors' reference
+    code) or 'mix' (eq 16, then mixed with uniform). See `preference.boltzmann`."""
+
+    alpha_visits: str = 'state'
+    """Visits in alpha = 1/(1+v)^sigma: 'state' = v_t(s) (paper section 4) or
+    'state_action' = updates of (s, a) (the authors' older reference code; 10 MB more)."""
 
     q_init: float = 0.0
     """Initial value of every Q(s, a): novices start from zero (paper section 4)."""
@@ -110,6 +118,8 @@ class LearnerParams(_Params):
         'gamma': (0.0, 1.0, True, False),
         'sigma': (0.5, 1.0, False, True),  # alpha's decay must satisfy Robbins-Monro
         'p_min': (0.0, 0.5, True, True),   # checked against n (p_min * n <= 1) by the learner
+        'temperature': ('modified', 'mix'),
+        'alpha_visits': ('state', 'state_action'),
         'q_init': (-1e30, 1e30, True, True),
     }
     _SECTION = 'learner'

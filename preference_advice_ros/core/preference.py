@@ -70,17 +70,32 @@ def epsilon(n: int) -> float:
     return 1.0 / n
 
 
-def boltzmann(q: ArrayLike, visits: float, p_min: float = 0.02) -> np.ndarray:
-    """Eqs 6 and 16: GLIE Boltzmann action probabilities, mixed with uniform up to `p_min`.
+TEMPERATURES = ('modified', 'mix')
+"""How the 0.02 floor enters eq 16 (see `boltzmann`)."""
 
-    tau = ln(v) / max_a |Q(s, a_max) - Q(s, a)|; where v <= 1 or all Q values are equal the
-    distribution is uniform. The result is mixed with the uniform distribution so that every
-    action keeps probability >= p_min (paper section 4; p_min = 0 gives the pure eq 6/16).
+
+def boltzmann(q: ArrayLike, visits: float, p_min: float = 0.02,
+              temperature: str = 'modified') -> np.ndarray:
+    """Eqs 6 and 16: GLIE Boltzmann action probabilities that keep every action >= `p_min`.
+
+    Eq 16, tau = ln(v) / max_a |Q(s, a_max) - Q(s, a)|, makes the worst action's probability
+    1 / v times the best one's. Section 4 uses "a modified version of tau_t(s) in (16)" that
+    keeps a minimum probability of 0.02; two readings are offered:
+
+    - 'modified' (default): tau = ln((1 - n p_min) / v + n p_min) / (min Q - max Q), the
+      authors' reference code. The worst/best ratio falls from 1 at v = 1 to n p_min instead
+      of to 0; p_min = 0 gives eq 16 exactly, and every action keeps p >= p_min.
+    - 'mix': eq 16 as it stands, then mixed with the uniform distribution,
+      (1 - n p_min) p + p_min (the project notes' first reading; it learns several times
+      more slowly in the foraging task, see docs/learning-rate-and-temperature.md).
+
+    Where v <= 1 or all Q values are equal the distribution is uniform.
 
     Args:
         q: Q(s, a) for the n actions.
         visits: v_t(s) >= 0.
         p_min: The floor, 0 <= p_min <= 1/n.
+        temperature: 'modified' or 'mix'.
 
     Returns:
         The n action probabilities.
@@ -90,14 +105,19 @@ def boltzmann(q: ArrayLike, visits: float, p_min: float = 0.02) -> np.ndarray:
     n = q_arr.size
     if not 0.0 <= p_min <= 1.0 / n:
         raise ValueError(f'p_min: must be in [0, 1/n = {1.0 / n:g}], got {p_min!r}')
+    if temperature not in TEMPERATURES:
+        raise ValueError(f'temperature: expected one of {TEMPERATURES}, got {temperature!r}')
     q_max = float(q_arr.max())
     gap = q_max - float(q_arr.min())
     if v <= 1.0 or gap <= 0.0:
-        p = np.full(n, 1.0 / n)
-    else:
-        tau = min(math.log(v) / gap, _TAU_MAX)
+        return np.full(n, 1.0 / n)
+    if temperature == 'modified':
+        tau = min(-math.log((1.0 - n * p_min) / v + n * p_min) / gap, _TAU_MAX)
         weights = np.exp(tau * (q_arr - q_max))  # shifted by the max: never overflows
-        p = weights / weights.sum()
+        return weights / weights.sum()
+    tau = min(math.log(v) / gap, _TAU_MAX)
+    weights = np.exp(tau * (q_arr - q_max))
+    p = weights / weights.sum()
     return (1.0 - n * p_min) * p + p_min
 
 
@@ -216,6 +236,22 @@ def fast_boltzmann(row: list[float], visits: float, p_min: float) -> list[float]
     return [1.0 / n] * n
 
 
+def fast_boltzmann_modified(row: list[float], visits: float, p_min: float) -> list[float]:
+    """`boltzmann(..., temperature='modified')` for a validated row of Python floats."""
+    n = len(row)
+    if visits > 1.0:
+        q_max = max(row)
+        gap = q_max - min(row)
+        if gap > 0.0:
+            tau = -_log((1.0 - n * p_min) / visits + n * p_min) / gap
+            if tau > _TAU_MAX:
+                tau = _TAU_MAX
+            weights = [_exp(tau * (q - q_max)) for q in row]
+            scale = 1.0 / sum(weights)
+            return [w * scale for w in weights]
+    return [1.0 / n] * n
+
+
 def fast_preferences(p: list[float]) -> tuple[list[float], float]:
     """Eqs 9 and 19 together: (k, psi) for a probability vector of Python floats."""
     n = len(p)
@@ -294,6 +330,34 @@ def fast_boltzmann4(row: list[float], visits: float, p_min: float) -> list[float
     return [0.25, 0.25, 0.25, 0.25]
 
 
+def fast_boltzmann4_modified(row: list[float], visits: float, p_min: float) -> list[float]:
+    """`fast_boltzmann_modified` for exactly 4 actions."""
+    if visits > 1.0:
+        q0, q1, q2, q3 = row
+        hi = q0 if q0 > q1 else q1
+        if q2 > hi:
+            hi = q2
+        if q3 > hi:
+            hi = q3
+        lo = q0 if q0 < q1 else q1
+        if q2 < lo:
+            lo = q2
+        if q3 < lo:
+            lo = q3
+        gap = hi - lo
+        if gap > 0.0:
+            tau = -_log((1.0 - 4.0 * p_min) / visits + 4.0 * p_min) / gap
+            if tau > _TAU_MAX:
+                tau = _TAU_MAX
+            e0 = _exp(tau * (q0 - hi))
+            e1 = _exp(tau * (q1 - hi))
+            e2 = _exp(tau * (q2 - hi))
+            e3 = _exp(tau * (q3 - hi))
+            scale = 1.0 / (e0 + e1 + e2 + e3)
+            return [e0 * scale, e1 * scale, e2 * scale, e3 * scale]
+    return [0.25, 0.25, 0.25, 0.25]
+
+
 def fast_preferences4(p: Sequence[float]) -> tuple[list[float], float]:
     """`fast_preferences` for exactly 4 actions."""
     p0, p1, p2, p3 = p
@@ -346,8 +410,13 @@ def fast_similarity4(k_m: Sequence[float], k_o: Sequence[float]) -> float:
     return 1.0 if beta > 1.0 else (-1.0 if beta < -1.0 else beta)
 
 
-def fast_functions(n: int) -> tuple:  # type: ignore[type-arg]
+def fast_functions(n: int, temperature: str = 'modified') -> tuple:  # type: ignore[type-arg]
     """Return (boltzmann, preferences, advised, similarity) fast functions for n actions."""
+    if temperature not in TEMPERATURES:
+        raise ValueError(f'temperature: expected one of {TEMPERATURES}, got {temperature!r}')
+    modified = temperature == 'modified'
     if n == 4:
-        return fast_boltzmann4, fast_preferences4, fast_advised4, fast_similarity4
-    return fast_boltzmann, fast_preferences, fast_advised, fast_similarity
+        boltz4 = fast_boltzmann4_modified if modified else fast_boltzmann4
+        return boltz4, fast_preferences4, fast_advised4, fast_similarity4
+    boltz = fast_boltzmann_modified if modified else fast_boltzmann
+    return boltz, fast_preferences, fast_advised, fast_similarity

@@ -211,3 +211,31 @@ def test_determinism_same_inputs_same_table() -> None:
     assert a.q.tobytes() == b.q.tobytes()
     assert a.visits.tobytes() == b.visits.tobytes()
     assert _trained(8).q.tobytes() != a.q.tobytes()
+
+
+def test_alpha_per_state_action_counts_updates_of_the_pair(tmp_path: Path) -> None:
+    params = LearnerParams(gamma=0.0, sigma=1.0, alpha_visits='state_action')
+    learner = TabularLearner(2, 2, params)
+    for _ in range(5):  # many visits of the state do not slow a first update of action 1
+        learner.count_visit(0)
+    assert learner.alpha(0, 1) == pytest.approx(0.5)
+    assert learner.update(0, 1, 4.0, 1, False) == pytest.approx(2.0)  # alpha = 1/(1+1)
+    assert learner.update(0, 1, 4.0, 1, False) == pytest.approx(2.0 + (4.0 - 2.0) / 3)
+    assert learner.update(0, 0, 4.0, 1, False) == pytest.approx(2.0)  # its own first update
+    assert learner.sa_visits.tolist() == [[1, 2], [0, 0]]
+    # Per-state alpha (the paper's) with the same history: v_t(0) = 5 for every action.
+    plain = TabularLearner(2, 2, LearnerParams(gamma=0.0, sigma=1.0))
+    for _ in range(5):
+        plain.count_visit(0)
+    assert plain.update(0, 1, 4.0, 1, False) == pytest.approx(4.0 / 6)
+    # The counts are part of a checkpoint, and a table without them is refused.
+    path = tmp_path / 'sa.ckpt'
+    learner.save(path)
+    other = TabularLearner(2, 2, params)
+    other.load(path)
+    assert other.sa_visits.tolist() == [[1, 2], [0, 0]]
+    plain.save(tmp_path / 'plain.ckpt')
+    with pytest.raises(CheckpointError, match='sa_visits'):
+        other.load(tmp_path / 'plain.ckpt')
+    learner.reset()
+    assert not learner.sa_visits.any()

@@ -47,22 +47,42 @@ def test_boltzmann_matches_eq_16_by_hand() -> None:
     tau = math.log(v) / 4.0
     expected = np.exp(tau * q) / np.exp(tau * q).sum()
     assert pf.boltzmann(q, v, 0.0) == pytest.approx(expected)
-    floored = pf.boltzmann(q, v, 0.02)
-    assert floored == pytest.approx((1 - 4 * 0.02) * expected + 0.02)
-    assert floored.min() >= 0.02 - 1e-15
+    assert pf.boltzmann(q, v, 0.0, 'mix') == pytest.approx(expected)
+    mixed = pf.boltzmann(q, v, 0.02, 'mix')
+    assert mixed == pytest.approx((1 - 4 * 0.02) * expected + 0.02)
+    assert mixed.min() >= 0.02 - 1e-15
+
+
+def test_boltzmann_modified_temperature_by_hand() -> None:
+    # The reference code's tau: worst/best ratio = (1 - n p_min)/v + n p_min.
+    q = np.array([1.0, 2.0, 4.0, 0.0])
+    v = 10
+    ratio = (1 - 4 * 0.02) / v + 4 * 0.02
+    tau = -math.log(ratio) / 4.0
+    expected = np.exp(tau * q) / np.exp(tau * q).sum()
+    p = pf.boltzmann(q, v, 0.02)
+    assert p == pytest.approx(expected)
+    assert p[3] / p[2] == pytest.approx(ratio)
+    assert p.min() >= 0.02
+    # As v grows the ratio tends to n p_min: never greedy, never below the floor.
+    far = pf.boltzmann(q, 10**9, 0.02)
+    assert far[3] / far[2] == pytest.approx(4 * 0.02, rel=1e-6)
+    assert far.min() >= 0.02
 
 
 @given(q_rows(), VISITS)
 def test_boltzmann_is_a_distribution_with_the_floor(q: list[float], v: int) -> None:
-    p = pf.boltzmann(q, v, 0.02)
-    assert p.sum() == pytest.approx(1.0)
-    assert p.min() >= 0.02 - 1e-12
-    assert np.argmax(p) == np.argmax(q) or p[np.argmax(q)] == pytest.approx(p.max())
+    for temperature in pf.TEMPERATURES:
+        p = pf.boltzmann(q, v, 0.02, temperature)
+        assert p.sum() == pytest.approx(1.0)
+        assert p.min() >= 0.02 - 1e-12
+        assert np.argmax(p) == np.argmax(q) or p[np.argmax(q)] == pytest.approx(p.max())
 
 
-def test_boltzmann_becomes_greedy_without_the_floor() -> None:
+@pytest.mark.parametrize('temperature', ['modified', 'mix'])
+def test_boltzmann_becomes_greedy_without_the_floor(temperature: str) -> None:
     q = [1.0, 1.5, 0.5, 1.2]
-    greedy = [pf.boltzmann(q, v, 0.0)[1] for v in (2, 10, 1000, 10**6, 10**12)]
+    greedy = [pf.boltzmann(q, v, 0.0, temperature)[1] for v in (2, 10, 1000, 10**6, 10**12)]
     assert greedy == sorted(greedy)
     assert greedy[-1] > 0.999  # p(a_max) -> 1 as v grows
 
@@ -198,6 +218,12 @@ def test_fast_functions_agree(rows: tuple[list[float], list[float]], v: int,
                               p_min: float) -> None:
     q, q_m = rows
     n = len(q)
+    for temperature in pf.TEMPERATURES:
+        (boltz, _, _, _), (boltz_n, _, _, _) = (pf.fast_functions(n, temperature),
+                                                pf.fast_functions(0, temperature))
+        expected = pf.boltzmann(q, v, p_min, temperature).tolist()
+        assert boltz(q, v, p_min) == pytest.approx(expected, abs=1e-12)
+        assert boltz_n(q, v, p_min) == pytest.approx(expected, abs=1e-12)
     for boltz, prefs, advised, sim in {pf.fast_functions(n), pf.fast_functions(0)}:
         p = boltz(q, v, p_min)
         assert p == pytest.approx(pf.boltzmann(q, v, p_min).tolist(), abs=1e-12)
@@ -223,6 +249,7 @@ def test_fast_functions_agree(rows: tuple[list[float], list[float]], v: int,
     (lambda: pf.boltzmann([1.0, 2.0], -1), 'visits'),
     (lambda: pf.boltzmann([1.0, 2.0], math.nan), 'visits'),
     (lambda: pf.boltzmann([1.0, 2.0], 3, 0.6), 'p_min'),
+    (lambda: pf.boltzmann([1.0, 2.0], 3, 0.02, 'hot'), 'temperature'),
     (lambda: pf.boltzmann([[1.0, 2.0]], 3), '1-D'),
     (lambda: pf.preference_levels([0.5, 0.6]), 'not a probability'),
     (lambda: pf.influence([0.0, 0.0], 0), 'visits'),
