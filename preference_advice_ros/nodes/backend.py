@@ -161,6 +161,24 @@ def _expert_namespace(prefix: str, k: int) -> str:
     return f'{prefix}/experts/robot_{k}'
 
 
+def warm_up_robots(client: GraphClient, namespaces: Sequence[str]) -> None:
+    """Send every lockstep service of every robot a request it refuses, until answered.
+
+    Fast DDS drops the response to a client's first request when the server has not yet
+    matched the client's response reader (it waits 100 ms for that; more is common on a
+    loaded machine). The lockstep calls are not idempotent, so their paths are opened with
+    requests that change nothing (an impossible run or state) before the first real call.
+    """
+    never = 2**32 - 1
+    calls: list[tuple[type, str, Any]] = []
+    for ns in namespaces:
+        calls += [(BeginRun, f'{ns}/begin_run', BeginRun.Request(run=never)),
+                  (LearnStep, f'{ns}/learn', LearnStep.Request(state=-1)),
+                  (ChooseAction, f'{ns}/choose_action', ChooseAction.Request(state=-1)),
+                  (EndRun, f'{ns}/end_run', EndRun.Request(run=never))]
+    client.call_many(calls, 1.0, check=False, attempts=10)
+
+
 class RosWorld:
     """The runner's `World` over the world node's services (with replay after a crash)."""
 
@@ -187,12 +205,18 @@ class RosWorld:
             raise CallError(missing[0], f'the world node is not on the graph after '
                                         f'{timeouts.start:g} s')
         self._configure()
+        self._warm_up()
         self.n_states, self.n_actions = self._n_states, self._n_actions
+
+    def _warm_up(self) -> None:
+        """Open the step service's response path with a request it refuses (no actions)."""
+        self._graph.client.call_many([(StepWorld, f'{self._base}/step', StepWorld.Request())],
+                                     1.0, check=False, attempts=10)
 
     def _configure(self) -> None:
         response = self._call(ConfigureWorld, f'{self._base}/configure', ConfigureWorld.Request(
             robot_types=self._robot_types, max_iterations=self._max_iterations),
-            self._timeouts.call)
+            self._timeouts.call, attempts=3)
         self._n_states, self._n_actions = int(response.n_states), int(response.n_actions)
 
     def reset(self, seed: int, run: int | None = None) -> list[int]:
@@ -205,7 +229,7 @@ class RosWorld:
     def _reset(self) -> ResetWorld.Response:
         return self._call(ResetWorld, f'{self._base}/reset',
                           ResetWorld.Request(seed=self._seed, run=self._run),
-                          self._timeouts.call)
+                          self._timeouts.call, attempts=3)
 
     def step(self, actions: Sequence[int | None]) -> StepWorld.Response:
         """Apply one action per robot (None where done)."""
@@ -230,6 +254,7 @@ class RosWorld:
             _check_stop()
             try:
                 self._configure()
+                self._warm_up()
                 self._reset()
                 for wire in self._journal:  # the arena is deterministic: replay the run
                     self._step(wire)
@@ -294,12 +319,14 @@ class RosTeam:
         self._pending_learn: tuple[list[int], list[float], list[bool]] | None = None
         self._tick = int(time.time() * 1000) * 1000  # increasing, even across coordinators
         self.unavailable = 0
+        self.last_end: list[Any] = []
         self.world: RosWorld | None = None
         services = [(ConfigureRobot, f'{ns}/configure') for ns in (*self._ns, *self._expert_ns)]
         missing = self._client.wait_for(services, timeouts.start)
         if missing:
             raise CallError(missing[0], f'robot not on the graph after {timeouts.start:g} s')
         self._configure(restore_runs=-1)
+        self._warm_up()
 
     # --- configuration and recovery -------------------------------------------------------
 
@@ -321,13 +348,17 @@ class RosTeam:
 
     def _configure(self, restore_runs: int) -> None:
         responses = self._client.call_all(ConfigureRobot, self._requests(restore_runs),
-                                           self._timeouts.checkpoint)
+                                           self._timeouts.checkpoint / 3, attempts=3)
         for response, (service, _) in zip(responses, self._requests(restore_runs),
                                           strict=False):
             if restore_runs >= 0 and not service.startswith(tuple(self._expert_ns)) \
                     and response.completed_runs != restore_runs:
                 raise CallError(service, f'restored {response.completed_runs} runs, '
                                          f'expected {restore_runs}')
+
+    def _warm_up(self) -> None:
+        """Open every lockstep service's response path (see `warm_up_robots`)."""
+        warm_up_robots(self._client, self._ns)
 
     def _recover(self, error: CallError) -> None:
         """Wait for the failed robot, roll every robot back, replay the current run."""
@@ -338,6 +369,7 @@ class RosTeam:
             _check_stop()
             try:
                 self._configure(restore_runs=self._completed)
+                self._warm_up()
                 self._replay()
                 _say.warning(f'team recovered: every robot rolled back to its checkpoint after '
                              f'{self._completed} run(s); replayed {len(self._journal)} phases '
@@ -448,6 +480,7 @@ class RosTeam:
                                   self._end)
         self._completed = self._run + 1
         runs = [conversions.robot_run_from_end(r) for r in responses]
+        self.last_end = responses
         unavailable = sum(int(r.unavailable_advice) for r in responses)
         self.unavailable += unavailable
         if unavailable:

@@ -78,6 +78,7 @@ def _exchange(args: argparse.Namespace, robots) -> int:  # noqa: ANN001
 
     from preference_advice_ros.core.seeding import derive
     from preference_advice_ros.experiments.backends import make_arena
+    from preference_advice_ros.nodes.backend import warm_up_robots
     from preference_advice_ros.nodes.graph import CallError, GraphClient
 
     rclpy.init()
@@ -100,7 +101,8 @@ def _exchange(args: argparse.Namespace, robots) -> int:  # noqa: ANN001
             trial='demo', robot_type='S-NR', mechanism='preference',
             seed=derive(args.seed, 'robot', i), advisers=[names[1 - i]],
             adviser_namespaces=[f'/{names[1 - i]}'], team=names, restore_runs=-1))
-            for i, n in enumerate(names)], timeout=10.0)
+            for i, n in enumerate(names)], timeout=10.0, attempts=3)
+        warm_up_robots(graph, [f'/{n}' for n in names])
         graph.call_all(BeginRun, [(f'/{n}/begin_run', BeginRun.Request(run=0))
                                    for n in names], timeout=15.0)
         states = arena.reset(derive(args.seed, 'run', 0))

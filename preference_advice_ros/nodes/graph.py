@@ -42,6 +42,11 @@ class GraphClient:
                 node, which spins in its `main`); then no thread is started here.
         """
         self._clients: dict[tuple[type, str], Any] = {}
+        #: With `measure` set, every call's request and response are counted and their
+        #: serialized (CDR) sizes summed (for `bench ros`; it costs a serialization each).
+        self.measure = False
+        self.messages = 0
+        self.bytes = 0
         if node is not None:
             self.node = node
             self._executor = None
@@ -78,7 +83,7 @@ class GraphClient:
         return [name for _, name in missing]
 
     def call(self, srv_type: type, service: str, request: Any, timeout: float,
-             check: bool = True) -> Any:
+             check: bool = True, attempts: int = 1) -> Any:
         """Send `request` and wait for the response.
 
         Args:
@@ -87,26 +92,47 @@ class GraphClient:
             request: The request.
             timeout: Seconds to wait for the answer.
             check: Raise CallError when the response has `success` false.
+            attempts: Send an idempotent request up to this many times when no answer
+                comes (see `call_many`).
 
         Raises:
             CallError: If the service is not on the graph, does not answer within
                 `timeout`, or (with `check`) refuses.
         """
-        return self.call_many([(srv_type, service, request)], timeout, check)[0]
+        return self.call_many([(srv_type, service, request)], timeout, check, attempts)[0]
 
     def call_all(self, srv_type: type, calls: Sequence[tuple[str, Any]], timeout: float,
-                 check: bool = True) -> list[Any]:
+                 check: bool = True, attempts: int = 1) -> list[Any]:
         """`call_many` for requests of one service type: calls are (service, request)."""
         return self.call_many([(srv_type, service, request) for service, request in calls],
-                              timeout, check)
+                              timeout, check, attempts)
 
     def call_many(self, calls: Sequence[tuple[type, str, Any]], timeout: float,
-                  check: bool = True) -> list[Any]:
+                  check: bool = True, attempts: int = 1) -> list[Any]:
         """Send every (type, service, request) at once, wait for all; responses in order.
+
+        Args:
+            calls: (service type, service name, request) of every call.
+            timeout: Seconds to wait for all answers (per attempt).
+            check: Raise CallError when a response has `success` false.
+            attempts: For idempotent requests only (configure, reset): resend the calls that
+                got no answer, up to this many attempts in all. Fast DDS can drop the
+                response to a client's very first request when the server has not yet
+                matched the client's response reader; a resend then succeeds.
 
         Raises:
             CallError: For the first call that failed (see `call`).
         """
+        for attempt in range(attempts):
+            try:
+                return self._call_many(calls, timeout, check)
+            except CallError as error:
+                if attempt + 1 >= attempts or not error.reason.startswith('no answer'):
+                    raise
+        raise AssertionError('unreachable')
+
+    def _call_many(self, calls: Sequence[tuple[type, str, Any]], timeout: float,
+                   check: bool) -> list[Any]:
         futures = []
         for srv_type, service, request in calls:
             client = self.client(srv_type, service)
@@ -136,6 +162,14 @@ class GraphClient:
                     slow = slow or service
             raise CallError(slow, f'no answer within {timeout:g} s')
         responses = [future.result() for future, _ in futures]
+        if self.measure:
+            from rclpy.serialization import serialize_message
+
+            for (_, _, request), response in zip(calls, responses, strict=True):
+                self.messages += 1 + (response is not None)
+                self.bytes += len(serialize_message(request))
+                if response is not None:
+                    self.bytes += len(serialize_message(response))
         if check:
             for response, (_, service, _) in zip(responses, calls, strict=True):
                 if response is None:

@@ -133,6 +133,28 @@ class RemoteAdviser:
             self._fail(f'{client.srv_name}: the request failed')
         return response
 
+    def probe(self, deadline_s: float) -> bool:
+        """Make sure requests and answers both get through; True once one answer came.
+
+        Fast DDS drops the answer to a first request when the adviser has not yet matched
+        this client's response reader (it waits 100 ms for that): a robot probes its
+        advisers at every run's start, outside the lockstep, so no advice of the run is
+        lost that way. Probes are not counted.
+        """
+        deadline = time.monotonic() + deadline_s
+        request = RequestAdvice.Request(requester=self._requester, state=0)
+        while True:
+            if self._advice_client.service_is_ready():
+                done = threading.Event()
+                future = self._advice_client.call_async(request)
+                future.add_done_callback(lambda _, event=done: event.set())
+                if done.wait(min(0.25, max(0.01, deadline - time.monotonic()))):
+                    return future.result() is not None
+                self._advice_client.remove_pending_request(future)
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.01)
+
     def advise(self, state: int) -> Advice | None:
         """Return the adviser's advice for `state`, or None when it is unavailable."""
         response = self._call(self._advice_client,

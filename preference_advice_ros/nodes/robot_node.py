@@ -30,9 +30,14 @@ the next, as in the embedded loop, even when learn and act arrive in one call.
 
 from __future__ import annotations
 
+import ast
+import inspect
+import itertools
 import os
+import queue
 import re
 import sys
+import textwrap
 import threading
 from pathlib import Path
 
@@ -109,43 +114,43 @@ PARAMETERS = (
 )
 
 # ROS ranges are inclusive; the core checks exclusive bounds itself (from_mapping), and a
-# refusal there is reported under the parameter's name too.
+# refusal there is reported under the parameter's name too. Names, defaults, ranges and
+# descriptions all come from the core's dataclasses (their attribute docstrings), so a new
+# hyperparameter in core/params.py becomes a node parameter without an edit here.
 _LEARNING = {
-    'learner': (LearnerParams, {
-        'method': 'Update rule: q_learning (eq 4, the paper) or sarsa (SARSA(0), eq 5).',
-        'gamma': 'Discount factor gamma of eqs 4 and 5 (paper section 4).',
-        'sigma': 'Exponent of the learning rate alpha = 1 / (1 + v_t(s))^sigma (section 4).',
-        'p_min': 'Minimum probability of every action (paper section 4).',
-        'q_init': 'Initial value of every Q(s, a) (novices: 0, paper section 4).',
-    }),
-    'preference_advice': (PreferenceAdviceParams, {
-        'delta': 'Coefficient delta of the accept reward, eq 20 (paper section 4).',
-        'rho': 'Decay rate rho of the relevance average, eq 22 (notes, ref).',
-        'epsilon': 'Probability of a random meta-MDP action (paper section 4).',
-        'gamma_a': 'Discount of the meta-MDP Q-learning (notes, ref).',
-        'psi_bins': 'Intervals of the confidence psi_o in the meta state (notes, ref).',
-        'experience_bins': 'Intervals of 1 / v_t(s) in the meta state (notes, ref).',
-        'strict_confidence': 'Meta state bit psi_m > psi_o (paper); false: the ref >=.',
-        'clip_similarity': 'Clip beta (eq 21) at 0 as the reference code does.',
-    }),
-    'advice_exchange': (AdviceExchangeParams, {
-        'delta': 'Advice only if q_ep of the advisee < delta * q_ep of the adviser.',
-        'rho': 'Advice only if sum_a Q_i(s, a) < rho * sum_a Q_k(s, a).',
-        'cq_decay': 'Current quality update: cq <- cq_decay cq + (1 - cq_decay) q_ep.',
-        'bq_decay': 'Best quality decay after a run that does not beat it.',
-    }),
+    'learner': LearnerParams,
+    'preference_advice': PreferenceAdviceParams,
+    'advice_exchange': AdviceExchangeParams,
 }
+
+
+def _field_docs(cls: type) -> dict[str, str]:
+    """The attribute docstrings of a dataclass (the string after each field)."""
+    try:
+        tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
+    except (OSError, TypeError, SyntaxError):
+        return {}
+    body = tree.body[0].body if tree.body and isinstance(tree.body[0], ast.ClassDef) else []
+    docs = {}
+    for field_node, doc in itertools.pairwise(body):
+        if (isinstance(field_node, ast.AnnAssign) and isinstance(field_node.target, ast.Name)
+                and isinstance(doc, ast.Expr) and isinstance(doc.value, ast.Constant)
+                and isinstance(doc.value.value, str)):
+            docs[field_node.target.id] = ' '.join(doc.value.value.split())
+    return docs
 
 
 def learning_specs() -> list[Spec]:
     """Node parameters `<section>.<field>` for every learning hyperparameter."""
     specs = []
-    for section, (cls, descriptions) in _LEARNING.items():
+    for section, cls in _LEARNING.items():
         defaults = cls().to_dict()
         ranges = cls._RANGES
+        docs = _field_docs(cls)
         for key, default in defaults.items():
             allowed = ranges.get(key)
-            text = descriptions[key] + f' Default from config/learning.yaml {section}.{key}.'
+            text = (docs.get(key) or f'{cls.__name__}.{key}.') + (
+                f' Default: config/learning.yaml {section}.{key}.')
             if isinstance(allowed, tuple) and allowed and isinstance(allowed[0], str):
                 specs.append(Spec(f'{section}.{key}', default, text, choices=allowed))
             elif allowed is not None and not isinstance(default, bool):
@@ -214,6 +219,7 @@ class RobotNode(Node):
         self.iteration = 0
         self.trial = 'default'
         self._unavailable_run = 0
+        self._requests_at_begin = 0
         self.agent: RobotAgent
         self.team: list[str]
         self.advisers: list[RemoteAdviser]
@@ -229,6 +235,10 @@ class RobotNode(Node):
 
         self._preference_pub = self.create_publisher(PreferenceVector, 'preference', 10)
         self._event_pub = self.create_publisher(AdviceEvent, 'advice_events', 10)
+        self._outbox: queue.SimpleQueue = queue.SimpleQueue()
+        self._publisher = threading.Thread(target=self._publisher_loop, daemon=True,
+                                           name='publisher')
+        self._publisher.start()
         self.advice_node.create_service(RequestAdvice, 'request_advice',
                                         self._on_request_advice,
                                         callback_group=self._advice_group)
@@ -251,7 +261,7 @@ class RobotNode(Node):
 
     def _learning_params(self, learning: dict) -> dict:
         out = {}
-        for section, (cls, _) in _LEARNING.items():
+        for section, cls in _LEARNING.items():
             prefix = section + '.'
             mapping = {k[len(prefix):]: v for k, v in learning.items() if k.startswith(prefix)}
             try:
@@ -406,11 +416,7 @@ class RobotNode(Node):
             response.error = (f'run {request.run} requested but {self.robot} has completed '
                               f'{agent.runs} runs of trial {self.trial}')
             return response
-        missing = [a for a in self.advisers if not a.is_ready()]
-        if missing and self.adviser_wait_s > 0:
-            for adviser in missing:  # wait_for_service sleeps; it needs no executor thread
-                adviser._advice_client.wait_for_service(timeout_sec=self.adviser_wait_s)
-            missing = [a for a in self.advisers if not a.is_ready()]
+        missing = [a for a in self.advisers if not a.probe(self.adviser_wait_s)]
         if missing:
             self.get_logger().warning(
                 'advisers not on the graph at the start of run '
@@ -419,6 +425,7 @@ class RobotNode(Node):
         self.run = int(request.run)
         self.iteration = 0
         self._unavailable_run = 0
+        self._requests_at_begin = sum(a.counters.requests for a in self.advisers)
         response.success = True
         return response
 
@@ -464,15 +471,33 @@ class RobotNode(Node):
         return response
 
     def _publish_step(self, iteration: int, state: int, action: int, decision) -> None:  # noqa: ANN001
+        # Only cheap reads here; the messages are built and published by the publisher
+        # thread, after the response has gone back to the coordinator.
         agent = self.agent
-        advice = agent.advise(state)
-        self._preference_pub.publish(conversions.preference_message(
-            self.robot, self.run, iteration, state, advice, int(agent.learner.visits[state])))
         relevance = agent.relevance()
-        self._event_pub.publish(conversions.advice_event_message(
-            self.robot, self.run, iteration, state, decision.requested, decision.polled,
-            decision.accepted_by, decision.unavailable,
-            [(a.name, relevance.get(a.name, 0.0)) for a in self.advisers], action))
+        self._outbox.put((self.run, iteration, state, action, agent.advise(state),
+                          int(agent.learner.visits[state]), decision,
+                          [(a.name, relevance.get(a.name, 0.0)) for a in self.advisers]))
+
+    def _publisher_loop(self) -> None:
+        while True:
+            item = self._outbox.get()
+            if item is None:
+                return
+            run, iteration, state, action, advice, visits, decision, relevance = item
+            try:
+                self._preference_pub.publish(conversions.preference_message(
+                    self.robot, run, iteration, state, advice, visits))
+                self._event_pub.publish(conversions.advice_event_message(
+                    self.robot, run, iteration, state, decision.requested, decision.polled,
+                    decision.accepted_by, decision.unavailable, relevance, action))
+            except Exception as error:  # noqa: BLE001 - shutting down: nothing left to publish to
+                self.get_logger().debug(f'publish skipped: {error}')
+
+    def stop_publisher(self) -> None:
+        """Publish what is queued, then stop the publisher thread."""
+        self._outbox.put(None)
+        self._publisher.join(timeout=2.0)
 
     def _on_end_run(self, request: EndRun.Request, response: EndRun.Response) -> EndRun.Response:
         agent = self.agent
@@ -506,6 +531,8 @@ class RobotNode(Node):
             response.relevance = [float(stats.relevance.get(a.name, 0.0))
                                   for a in self.advisers]
         response.unavailable_advice = int(self._unavailable_run)
+        response.advice_requests = int(sum(a.counters.requests for a in self.advisers)
+                                       - self._requests_at_begin)
         return response
 
     def _save_checkpoint(self, agent: RobotAgent) -> None:
@@ -551,6 +578,7 @@ def main(args: list[str] | None = None) -> int:
         if advice_thread is not None:
             advice_thread.join(timeout=2.0)
         if node is not None:
+            node.stop_publisher()
             node.advice_node.destroy_node()
             node.destroy_node()
         rclpy.try_shutdown()

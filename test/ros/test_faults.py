@@ -18,6 +18,8 @@ from preference_advice_interfaces.srv import (
     RequestAdvice,
 )
 
+from preference_advice_ros.nodes.backend import warm_up_robots
+
 READY = r'ready: mechanism'
 FAKE = Path(__file__).with_name('fake_adviser.py')
 ITERATIONS = 160
@@ -31,14 +33,17 @@ def _advisee(start_robot, graph):  # noqa: ANN001, ANN202
     graph.call(ConfigureRobot, '/robot_0/configure', ConfigureRobot.Request(
         trial='faults', robot_type='S-NR', mechanism='preference', seed=3,
         advisers=['robot_1'], adviser_namespaces=['/robot_1'], team=['robot_0'],
-        restore_runs=-1), 10)
+        restore_runs=-1), 10, attempts=3)
+    warm_up_robots(graph, ['/robot_0'])
     return robot
 
 
-def _drive(graph, on_iteration=None):  # noqa: ANN001, ANN202
+def _drive(graph, wait_until, on_iteration=None):  # noqa: ANN001, ANN202
     """One run of robot_0 over a few synthetic states; the advice events and the end."""
     events: list[AdviceEvent] = []
     graph.node.create_subscription(AdviceEvent, '/robot_0/advice_events', events.append, 500)
+    wait_until(lambda: graph.node.count_publishers('/robot_0/advice_events') >= 1, 10,
+               'the advice_events publisher')
     graph.call(BeginRun, '/robot_0/begin_run', BeginRun.Request(run=0), 30)
     slowest = 0.0
     for i in range(ITERATIONS):
@@ -67,14 +72,14 @@ def test_adviser_that_dies_or_hangs_is_unavailable_and_the_run_completes(
     adviser.wait_for_line(READY, 30)
     graph.call(ConfigureRobot, '/robot_1/configure', ConfigureRobot.Request(
         trial='faults', robot_type='S-NR', mechanism='none', seed=4, team=['robot_0'],
-        frozen=True, restore_runs=-1), 10)
+        frozen=True, restore_runs=-1), 10, attempts=3)
 
     def fault_at(i: int) -> None:
         if i == FAULT_AT:
             os.kill(adviser.pid, signal.SIGKILL if fault == 'dies' else signal.SIGSTOP)
 
     try:
-        events, end, slowest = _drive(graph, fault_at)
+        events, end, slowest = _drive(graph, wait_until, fault_at)
     finally:
         if fault == 'hangs':
             os.kill(adviser.pid, signal.SIGCONT)
@@ -98,7 +103,7 @@ def test_slow_or_malformed_adviser_answers_are_never_used(start_robot, spawn_pyt
     fake.wait_for_line('fake adviser ready', 30)
     assert graph.wait_for([(RequestAdvice, '/robot_1/request_advice')], 20) == []
     _advisee(start_robot, graph)
-    events, end, _ = _drive(graph)
+    events, end, _ = _drive(graph, wait_until)
     events = _wait_events(events, wait_until)
     asked = [e for e in events if e.requested or e.unavailable]
     assert asked, 'robot_0 never asked for advice'

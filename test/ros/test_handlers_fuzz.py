@@ -104,7 +104,8 @@ def test_live_fuzz_through_the_service(live_robot, requester, state, prefs):
 
     graph, process = live_robot
     response = graph.call(RequestAdvice, '/robot_0/request_advice', RequestAdvice.Request(
-        requester=requester, state=state, advisee_preferences=prefs), 5.0, check=False)
+        requester=requester, state=state, advisee_preferences=prefs), 2.0, check=False,
+        attempts=3)
     valid = (requester in TEAM and requester != 'robot_0' and 0 <= state < N_STATES
              and _valid_vector(prefs))
     assert response.success == valid, response.error

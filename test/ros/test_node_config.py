@@ -26,7 +26,13 @@ def test_robot_node_yaml_equals_the_declared_defaults():
     assert unknown == []
     for key, value in flat.items():
         assert value == declared[key], key
-    assert {s.name for s in learning_specs()} <= set(flat)
+    from preference_advice_ros.core.params import LearnerParams, PreferenceAdviceParams
+
+    names = {spec.name for spec in learning_specs()}
+    assert {f'learner.{k}' for k in LearnerParams().to_dict()} <= names
+    assert {f'preference_advice.{k}' for k in PreferenceAdviceParams().to_dict()} <= names
+    assert all(not spec.description.startswith(('LearnerParams.', 'PreferenceAdviceParams.'))
+               for spec in learning_specs())  # the core's docstrings were found
 
 
 def test_every_parameter_has_a_description_and_numbers_a_range():

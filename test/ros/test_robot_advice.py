@@ -14,6 +14,7 @@ from preference_advice_interfaces.srv import (
     RequestAdvice,
 )
 
+from preference_advice_ros.nodes.backend import warm_up_robots
 from preference_advice_ros.nodes.handlers import preference_bounds
 
 READY = r'ready: mechanism'
@@ -21,7 +22,7 @@ READY = r'ready: mechanism'
 
 def _ask(graph, robot: str, **fields):  # noqa: ANN001, ANN003
     return graph.call(RequestAdvice, f'/{robot}/request_advice', RequestAdvice.Request(**fields),
-                      timeout=5.0, check=False)
+                      timeout=2.0, check=False, attempts=3)
 
 
 def _two_robots(start_robot, graph):  # noqa: ANN001, ANN202
@@ -37,11 +38,14 @@ def test_advice_crosses_between_robot_processes(start_robot, graph, wait_until):
     _two_robots(start_robot, graph)
     events: list[AdviceEvent] = []
     graph.node.create_subscription(AdviceEvent, '/robot_0/advice_events', events.append, 100)
+    wait_until(lambda: graph.node.count_publishers('/robot_0/advice_events') >= 1, 10,
+               'the advice_events publisher')
     names = ['robot_0', 'robot_1']
     graph.call_all(ConfigureRobot, [(f'/{n}/configure', ConfigureRobot.Request(
         trial='t', robot_type='S-NR', mechanism='preference', seed=11 + i,
         advisers=[names[1 - i]], adviser_namespaces=[f'/{names[1 - i]}'], team=names,
-        restore_runs=-1)) for i, n in enumerate(names)], timeout=10)
+        restore_runs=-1)) for i, n in enumerate(names)], timeout=10, attempts=3)
+    warm_up_robots(graph, ['/robot_0', '/robot_1'])
     graph.call_all(BeginRun, [(f'/{n}/begin_run', BeginRun.Request(run=0)) for n in names],
                     timeout=15)
     # robot_1 visits state 42 twice (Boltzmann is uniform until v(s) >= 2), learning a

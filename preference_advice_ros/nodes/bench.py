@@ -1,0 +1,224 @@
+"""`preference-advice bench ros`: the ROS team's speed and communication cost.
+
+Prints `name: value` lines:
+
+* advice round trip between two robot processes (RequestAdvice, a client in this process
+  with a background executor thread, the robot's advice executor answering): p50, p99;
+* team iterations per second: world + 4 robot processes + this process as coordinator,
+  Preference Advice, topics published, over `--runs` runs of up to `--cap` iterations;
+* messages and bytes per run (serialized CDR sizes): lockstep service calls of the
+  coordinator, advice requests between robots, topic messages; and how the advice part falls
+  over runs as the robots need less advice (the paper's communication-cost argument).
+
+Numbers are noisy on a shared machine; rerun before quoting them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+from collections.abc import Sequence
+
+
+def _percentile(values: list[float], q: float) -> float:
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, int(q * len(ordered)))]
+
+
+def _round_trip(samples: int) -> dict[str, float]:
+    from preference_advice_interfaces.srv import RequestAdvice
+
+    from preference_advice_ros.nodes.graph import GraphClient
+    from preference_advice_ros.nodes.processes import robot_process, stop_all
+
+    sink = open(os.devnull, 'w')  # noqa: SIM115
+    robots = [robot_process(i, 'S-NR', sink=sink,
+                            params={'team_size': 2, 'checkpoint_dir': '/tmp/pa-bench-ck'})
+              for i in range(2)]
+    graph = GraphClient('bench_round_trip')
+    try:
+        missing = graph.wait_for([(RequestAdvice, '/robot_1/request_advice')], 60)
+        if missing:
+            raise RuntimeError(f'robot_1 did not come up: {missing}')
+        request = RequestAdvice.Request(requester='robot_0', state=12345)
+        for _ in range(100):  # warm up discovery and caches
+            graph.call(RequestAdvice, '/robot_1/request_advice', request, 5.0)
+        times = []
+        for i in range(samples):
+            request.state = (i * 7919) % 625_000
+            start = time.perf_counter()
+            graph.call(RequestAdvice, '/robot_1/request_advice', request, 5.0)
+            times.append(time.perf_counter() - start)
+    finally:
+        graph.close()
+        stop_all(robots)
+        sink.close()
+    return {'p50_ms': 1e3 * _percentile(times, 0.5), 'p99_ms': 1e3 * _percentile(times, 0.99),
+            'mean_ms': 1e3 * statistics.fmean(times)}
+
+
+class _TopicCounter:
+    """Counts messages and serialized bytes per run on the team's topics."""
+
+    def __init__(self, node, prefix: str, robots: int) -> None:  # noqa: ANN001
+        from preference_advice_interfaces.msg import (
+            AdviceEvent,
+            ArenaState,
+            PreferenceVector,
+            RunMetrics,
+        )
+
+        self.messages = 0
+        self.bytes = 0
+        topics = [(ArenaState, f'{prefix}/world/arena_state')]
+        for i in range(robots):
+            topics += [(PreferenceVector, f'{prefix}/robot_{i}/preference'),
+                       (AdviceEvent, f'{prefix}/robot_{i}/advice_events')]
+        topics.append((RunMetrics, f'{prefix}/run_metrics'))
+        for msg_type, topic in topics:
+            node.create_subscription(msg_type, topic, self._count, 1000, raw=True)
+
+    def _count(self, data: bytes) -> None:
+        self.messages += 1
+        self.bytes += len(data)
+
+
+def _team(runs: int, cap: int, seed: int, count: bool
+          ) -> tuple[dict[str, float], list[dict[str, float]]]:
+    from preference_advice_interfaces.srv import RequestAdvice
+    from rclpy.serialization import serialize_message
+
+    from preference_advice_ros.core.seeding import derive
+    from preference_advice_ros.experiments import loop
+    from preference_advice_ros.experiments.protocols import RobotSpec, TeamSpec
+    from preference_advice_ros.nodes import backend
+    from preference_advice_ros.nodes.graph import GraphClient
+    from preference_advice_ros.nodes.processes import NODE_MODULES, NodeProcess, ros_args
+
+    names = tuple(f'robot_{i}' for i in range(4))
+    robots = tuple(RobotSpec(n, 'S-NR', 'preference', derive(seed, 'robot', i),
+                             tuple(m for m in names if m != n)) for i, n in enumerate(names))
+    spec = TeamSpec((1, 'preference_advice', 0), robots, (), cap)
+    prefix = f'/bench{os.getpid()}'
+    sink = open(os.devnull, 'w')  # noqa: SIM115
+    processes = [NodeProcess('world', NODE_MODULES['world_node'], ros_args(
+        prefix, {'robot_types': ['S-NR'] * 4, 'max_iterations': cap},
+        backend.team_params_files('world')), sink=sink)]
+    for i in range(4):
+        processes.append(NodeProcess(f'robot_{i}', NODE_MODULES['robot_node'], ros_args(
+            f'{prefix}/robot_{i}', {'robot_id': i, 'robot_type': 'S-NR', 'team_size': 4,
+                                    'checkpoint_dir': '/tmp/pa-bench-ck'},
+            backend.team_params_files('robot')), sink=sink))
+    graph = GraphClient('bench_coordinator')
+    # Counting costs the coordinator CPU (a serialization per call, a subscription per
+    # topic), so speed is measured in a session without it; the runs are the same runs.
+    counter = _TopicCounter(graph.node, prefix, 4) if count else None
+    advice_pair = (len(serialize_message(RequestAdvice.Request(requester='robot_0')))
+                   + len(serialize_message(RequestAdvice.Response(
+                       success=True, adviser='robot_1', preferences=[0.0] * 4,
+                       probabilities=[0.25] * 4))))
+    per_run = []
+    try:
+        backend.attach(graph, prefix, backend.Timeouts())
+        world = backend.RosWorld(backend._ATTACHED['graph'], spec.robot_types, cap,
+                                 backend._ATTACHED['timeouts'])
+        team = backend.RosTeam(backend._ATTACHED['graph'], spec, backend._ATTACHED['timeouts'],
+                               ())
+        team.world = world
+        graph.measure = count
+        seconds = iterations = 0.0
+        for run in range(runs):
+            before = (graph.messages, graph.bytes, counter.messages if count else 0,
+                      counter.bytes if count else 0)
+            start = time.perf_counter()
+            record = loop.run_once(team, world, run, loop.run_seed(seed, run), names, True)
+            seconds += time.perf_counter() - start
+            iterations += record.iterations
+            if count:
+                time.sleep(0.2)  # let the last topic messages arrive before counting
+            advice = sum(int(r.advice_requests) for r in team.last_end)
+            unanswered = sum(int(r.unavailable_advice) for r in team.last_end)
+            per_run.append({
+                'iterations': record.iterations,
+                'robot_steps': record.robot_steps,
+                'advice_requested_share': record.advice_requested or 0.0,
+                'lockstep_messages': graph.messages - before[0],
+                'lockstep_bytes': graph.bytes - before[1],
+                'advice_messages': 2 * advice - unanswered,
+                'advice_bytes': advice * advice_pair,
+                'topic_messages': counter.messages - before[2] if count else 0,
+                'topic_bytes': counter.bytes - before[3] if count else 0,
+            })
+    finally:
+        backend.detach()
+        graph.close()
+        from preference_advice_ros.nodes.processes import stop_all
+
+        stop_all(processes)
+        sink.close()
+    return {'iterations_per_s': iterations / seconds}, per_run
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the benchmark and print `name: value` lines."""
+    parser = argparse.ArgumentParser(prog='preference-advice bench ros', description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--samples', type=int, default=2000, help='round trips (default 2000)')
+    parser.add_argument('--runs', type=int, default=5, help='team runs (default 5)')
+    parser.add_argument('--cap', type=int, default=1000,
+                        help='iteration cap of a team run (default 1000)')
+    parser.add_argument('--seed', type=int, default=1, help='seed (default 1)')
+    args = parser.parse_args(list(argv) if argv is not None else None)
+    if min(args.samples, args.runs, args.cap) < 1:
+        parser.error('--samples, --runs and --cap must be >= 1')
+    import contextlib
+
+    import rclpy
+
+    with contextlib.ExitStack() as stack:
+        if not os.environ.get('ROS_DOMAIN_ID'):
+            import domain_coordinator
+
+            os.environ['ROS_DOMAIN_ID'] = str(stack.enter_context(
+                domain_coordinator.domain_id()))
+        os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        rclpy.init()
+        try:
+            trip = _round_trip(args.samples)
+            print(f'ros.advice_round_trip.p50_ms: {trip["p50_ms"]:.3f}')
+            print(f'ros.advice_round_trip.p99_ms: {trip["p99_ms"]:.3f}')
+            print(f'ros.advice_round_trip.mean_ms: {trip["mean_ms"]:.3f}')
+            team, _ = _team(args.runs, args.cap, args.seed, count=False)
+            print(f'ros.team4_preference_advice.iterations_per_s: '
+                  f'{team["iterations_per_s"]:.1f}')
+            counted, per_run = _team(args.runs, args.cap, args.seed, count=True)
+            print(f'ros.team4_preference_advice.iterations_per_s_while_counting: '
+                  f'{counted["iterations_per_s"]:.1f}')
+            for i, row in enumerate(per_run):
+                total_messages = (row['lockstep_messages'] + row['advice_messages']
+                                  + row['topic_messages'])
+                total_bytes = row['lockstep_bytes'] + row['advice_bytes'] + row['topic_bytes']
+                print(f'ros.run{i}.iterations: {row["iterations"]}')
+                print(f'ros.run{i}.advice_requested_share: '
+                      f'{row["advice_requested_share"]:.3f}')
+                for key in ('lockstep_messages', 'lockstep_bytes', 'advice_messages',
+                            'advice_bytes', 'topic_messages', 'topic_bytes'):
+                    print(f'ros.run{i}.{key}: {row[key]}')
+                print(f'ros.run{i}.messages: {total_messages}')
+                print(f'ros.run{i}.bytes: {total_bytes}')
+                print(f'ros.run{i}.advice_messages_per_robot_step: '
+                      f'{row["advice_messages"] / max(1, row["robot_steps"]):.3f}')
+            first, last = per_run[0], per_run[-1]
+            ratio = ((last['advice_messages'] / max(1, last['robot_steps']))
+                     / max(1e-9, first['advice_messages'] / max(1, first['robot_steps'])))
+            print(f'ros.advice_messages_per_robot_step.last_over_first: {ratio:.3f}')
+        finally:
+            rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
