@@ -178,8 +178,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             print('[team] interrupted; stopping every node', flush=True)
             code = 130
         finally:
-            team.stop()
-            signal.signal(signal.SIGTERM, previous)
+            # A second Ctrl-C must not leave nodes behind: stopping is bounded anyway
+            # (SIGINT, SIGTERM, SIGKILL, each after a timeout).
+            previous_int = signal.signal(signal.SIGINT, signal.SIG_IGN)
+            try:
+                team.stop()
+            finally:
+                signal.signal(signal.SIGINT, previous_int)
+                signal.signal(signal.SIGTERM, previous)
         codes = {name: p.popen.returncode for name, p in team.processes.items()}
         print(f'[team] stopped: {codes}', flush=True)
         return code

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 from pathlib import Path
 
@@ -103,3 +104,23 @@ def test_standalone_ros_backend_with_frozen_experts_equals_embedded(ros_env, tmp
         assert ros == (outs['embedded'] / 'exp3' / name).read_bytes(), name
     relevance = (outs['ros'] / 'exp3' / 'relevance.csv').read_text()
     assert 'expert_S-NR_3' in relevance
+
+
+def test_launcher_stops_every_node_on_ctrl_c(spawn_python, tmp_path, wait_until):
+    team = _team(spawn_python, tmp_path)
+    team.wait_for_line(r'no_advice trial 0 run 0:', 120)
+    pids = [int(m) for m in re.findall(r'\] \S+ started, pid (\d+)', team.output)]
+    assert len(pids) == 6  # world, four robots, coordinator
+    team.popen.send_signal(signal.SIGINT)
+    team.popen.send_signal(signal.SIGINT)  # impatient users press it twice
+    assert team.wait(timeout=60) == 130, team.output
+    assert '[team] stopped:' in team.output
+
+    def gone(pid: int) -> bool:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return True
+        return False
+
+    wait_until(lambda: all(gone(p) for p in pids), 10, 'every node process to exit')
