@@ -40,3 +40,30 @@ def test_every_parameter_has_a_description_and_numbers_a_range():
         assert spec.description
         if isinstance(spec.default, (int, float)) and not isinstance(spec.default, bool):
             assert spec.low is not None and spec.high is not None, spec.name
+
+
+def test_team_exp2_yaml_is_experiment_2s_team():
+    from preference_advice_ros.experiments.settings import load_settings
+    from preference_advice_ros.experiments.specs import build_experiments
+
+    data = yaml.safe_load((config_dir() / 'team_exp2.yaml').read_text())
+    types = tuple(data[f'/robot_{i}/robot_node']['ros__parameters']['robot_type']
+                  for i in range(4))
+    expected = build_experiments(load_settings()).get(2).conditions[0].robot_types
+    assert types == expected
+    assert tuple(data['/world_node']['ros__parameters']['robot_types']) == expected
+
+
+def test_launch_file_starts_the_package_executables():
+    import ast
+    from pathlib import Path
+
+    source = (Path(config_dir()).parent / 'launch' / 'team.launch.py').read_text()
+    tree = ast.parse(source)
+    executables = {node.value.value for node in ast.walk(tree)
+                   if isinstance(node, ast.keyword) and node.arg == 'executable'}
+    assert executables == {'world_node', 'robot_node', 'coordinator_node'}
+    setup = (Path(config_dir()).parent / 'setup.py').read_text()
+    for name in executables:
+        assert f"'{name} = preference_advice_ros.nodes." in setup
+    assert 'def generate_launch_description' in source
