@@ -13,12 +13,13 @@ import hashlib
 import json
 import os
 import struct
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from preference_advice_ros.atomic import atomic_writer
 
 MAGIC = b'PADVCKPT'
 VERSION = 1
@@ -34,7 +35,7 @@ def write_checkpoint(path: str | os.PathLike[str], kind: str, meta: Mapping[str,
     """Write `arrays` and `meta` to `path` atomically.
 
     Args:
-        path: The target file; its folder must exist.
+        path: The target file; its folder is created if missing.
         kind: What the file holds, checked on reading (for example 'tabular_learner').
         meta: JSON-serialisable metadata.
         arrays: Named numpy arrays (any shape, numeric dtype).
@@ -47,37 +48,15 @@ def write_checkpoint(path: str | os.PathLike[str], kind: str, meta: Mapping[str,
     header = json.dumps({'version': VERSION, 'kind': kind, 'meta': meta, 'arrays': specs},
                         sort_keys=True).encode('utf-8')
     digest = hashlib.sha256()
-    fd, tmp_name = tempfile.mkstemp(prefix=f'.{target.name}.', suffix='.tmp',
-                                    dir=target.parent if str(target.parent) else '.')
-    try:
-        with os.fdopen(fd, 'wb') as handle:
-            for chunk in (MAGIC, struct.pack('<Q', len(header)), header):
-                handle.write(chunk)
-                digest.update(chunk)
-            for array in arrays.values():
-                data = memoryview(np.ascontiguousarray(array)).cast('B')
-                handle.write(data)
-                digest.update(data)
-            handle.write(digest.digest())
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp_name, target)
-    except BaseException:
-        try:
-            os.unlink(tmp_name)
-        except FileNotFoundError:
-            pass
-        raise
-    try:  # make the rename itself durable
-        dir_fd = os.open(target.parent if str(target.parent) else '.', os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(dir_fd)
-    except OSError:
-        pass
-    finally:
-        os.close(dir_fd)
+    with atomic_writer(target) as handle:
+        for chunk in (MAGIC, struct.pack('<Q', len(header)), header):
+            handle.write(chunk)
+            digest.update(chunk)
+        for array in arrays.values():
+            data = memoryview(np.ascontiguousarray(array)).cast('B')
+            handle.write(data)
+            digest.update(data)
+        handle.write(digest.digest())
 
 
 def read_checkpoint(path: str | os.PathLike[str],

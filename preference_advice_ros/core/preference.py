@@ -156,14 +156,20 @@ def advised_probabilities(k_hat: ArrayLike) -> np.ndarray:
 
     Numerators below zero from rounding are clamped at 0 before normalising (notes).
 
+    The lower limit is Lemma 3.5's bound -eps^2. Its upper bound (1 - eps)^2 holds for one
+    advice on a robot's own preferences, but several accepted advices in one step can pass it
+    slightly (test_lemma_3_5_upper_bound_can_fail_after_two_accepts), so the upper limit here
+    is what eq 10 can produce at all: k_o + lambda k_m <= 2 (1 - eps)^2, as lambda <= 1.
+
     Raises:
-        ValueError: If k_hat is outside Lemma 3.5's bounds [-eps^2, (1 - eps)^2].
+        ValueError: If k_hat is outside [-eps^2, 2 (1 - eps)^2].
     """
     k = _vector(k_hat, 'k_hat')
     eps = 1.0 / k.size
-    if k.min() < -eps * eps - _TOL or k.max() > (1.0 - eps) ** 2 + _TOL:
+    high = 2.0 * (1.0 - eps) ** 2
+    if k.min() < -eps * eps - _TOL or k.max() > high + _TOL:
         raise ValueError(
-            f'k_hat: outside [-eps^2, (1 - eps)^2] = [{-eps * eps:g}, {(1 - eps) ** 2:g}]: '
+            f'k_hat: outside [-eps^2, 2 (1 - eps)^2] = [{-eps * eps:g}, {high:g}]: '
             f'{k.tolist()}')
     numerators = np.maximum(eps + np.sign(k) * np.sqrt(np.abs(k)), 0.0)
     total = numerators.sum()
@@ -220,36 +226,34 @@ _log = math.log
 _sqrt = math.sqrt
 
 
-def fast_boltzmann(row: list[float], visits: float, p_min: float) -> list[float]:
-    """`boltzmann` for a validated row of Python floats."""
-    n = len(row)
-    if visits > 1.0:
-        q_max = max(row)
-        gap = q_max - min(row)
-        if gap > 0.0:
-            tau = _log(visits) / gap
-            if tau > _TAU_MAX:
-                tau = _TAU_MAX
-            weights = [_exp(tau * (q - q_max)) for q in row]
-            scale = (1.0 - n * p_min) / sum(weights)
-            return [w * scale + p_min for w in weights]
-    return [1.0 / n] * n
+def _make_fast_boltzmann(modified: bool):  # type: ignore[no-untyped-def]
+    """Build `boltzmann` for validated rows of Python floats, one temperature each."""
+
+    def fast(row: list[float], visits: float, p_min: float) -> list[float]:
+        n = len(row)
+        if visits > 1.0:
+            q_max = max(row)
+            gap = q_max - min(row)
+            if gap > 0.0:
+                if modified:
+                    tau = -_log((1.0 - n * p_min) / visits + n * p_min) / gap
+                    keep, floor = 1.0, 0.0
+                else:
+                    tau, keep, floor = _log(visits) / gap, 1.0 - n * p_min, p_min
+                if tau > _TAU_MAX:
+                    tau = _TAU_MAX
+                weights = [_exp(tau * (q - q_max)) for q in row]
+                scale = keep / sum(weights)
+                return [w * scale + floor for w in weights]
+        return [1.0 / n] * n
+
+    return fast
 
 
-def fast_boltzmann_modified(row: list[float], visits: float, p_min: float) -> list[float]:
-    """`boltzmann(..., temperature='modified')` for a validated row of Python floats."""
-    n = len(row)
-    if visits > 1.0:
-        q_max = max(row)
-        gap = q_max - min(row)
-        if gap > 0.0:
-            tau = -_log((1.0 - n * p_min) / visits + n * p_min) / gap
-            if tau > _TAU_MAX:
-                tau = _TAU_MAX
-            weights = [_exp(tau * (q - q_max)) for q in row]
-            scale = 1.0 / sum(weights)
-            return [w * scale for w in weights]
-    return [1.0 / n] * n
+fast_boltzmann = _make_fast_boltzmann(False)
+fast_boltzmann.__doc__ = "`boltzmann(..., temperature='mix')` for a validated row of floats."
+fast_boltzmann_modified = _make_fast_boltzmann(True)
+fast_boltzmann_modified.__doc__ = '`boltzmann` (modified temperature) for a row of floats.'
 
 
 def fast_preferences(p: list[float]) -> tuple[list[float], float]:
@@ -301,61 +305,47 @@ def fast_similarity(k_m: Sequence[float], k_o: Sequence[float]) -> float:
 # --- n = 4 (the foraging task): the same functions unrolled (3x faster in CPython). -------
 
 
-def fast_boltzmann4(row: list[float], visits: float, p_min: float) -> list[float]:
-    """`fast_boltzmann` for exactly 4 actions."""
-    if visits > 1.0:
-        q0, q1, q2, q3 = row
-        hi = q0 if q0 > q1 else q1
-        if q2 > hi:
-            hi = q2
-        if q3 > hi:
-            hi = q3
-        lo = q0 if q0 < q1 else q1
-        if q2 < lo:
-            lo = q2
-        if q3 < lo:
-            lo = q3
-        gap = hi - lo
-        if gap > 0.0:
-            tau = _log(visits) / gap
-            if tau > _TAU_MAX:
-                tau = _TAU_MAX
-            e0 = _exp(tau * (q0 - hi))
-            e1 = _exp(tau * (q1 - hi))
-            e2 = _exp(tau * (q2 - hi))
-            e3 = _exp(tau * (q3 - hi))
-            scale = (1.0 - 4.0 * p_min) / (e0 + e1 + e2 + e3)
-            return [e0 * scale + p_min, e1 * scale + p_min, e2 * scale + p_min,
-                    e3 * scale + p_min]
-    return [0.25, 0.25, 0.25, 0.25]
+def _make_fast_boltzmann4(modified: bool):  # type: ignore[no-untyped-def]
+    """Build the fast `boltzmann` for exactly 4 actions, one temperature each."""
+
+    def fast4(row: list[float], visits: float, p_min: float) -> list[float]:
+        if visits > 1.0:
+            q0, q1, q2, q3 = row
+            hi = q0 if q0 > q1 else q1
+            if q2 > hi:
+                hi = q2
+            if q3 > hi:
+                hi = q3
+            lo = q0 if q0 < q1 else q1
+            if q2 < lo:
+                lo = q2
+            if q3 < lo:
+                lo = q3
+            gap = hi - lo
+            if gap > 0.0:
+                if modified:
+                    tau = -_log((1.0 - 4.0 * p_min) / visits + 4.0 * p_min) / gap
+                    keep, floor = 1.0, 0.0
+                else:
+                    tau, keep, floor = _log(visits) / gap, 1.0 - 4.0 * p_min, p_min
+                if tau > _TAU_MAX:
+                    tau = _TAU_MAX
+                e0 = _exp(tau * (q0 - hi))
+                e1 = _exp(tau * (q1 - hi))
+                e2 = _exp(tau * (q2 - hi))
+                e3 = _exp(tau * (q3 - hi))
+                scale = keep / (e0 + e1 + e2 + e3)
+                return [e0 * scale + floor, e1 * scale + floor, e2 * scale + floor,
+                        e3 * scale + floor]
+        return [0.25, 0.25, 0.25, 0.25]
+
+    return fast4
 
 
-def fast_boltzmann4_modified(row: list[float], visits: float, p_min: float) -> list[float]:
-    """`fast_boltzmann_modified` for exactly 4 actions."""
-    if visits > 1.0:
-        q0, q1, q2, q3 = row
-        hi = q0 if q0 > q1 else q1
-        if q2 > hi:
-            hi = q2
-        if q3 > hi:
-            hi = q3
-        lo = q0 if q0 < q1 else q1
-        if q2 < lo:
-            lo = q2
-        if q3 < lo:
-            lo = q3
-        gap = hi - lo
-        if gap > 0.0:
-            tau = -_log((1.0 - 4.0 * p_min) / visits + 4.0 * p_min) / gap
-            if tau > _TAU_MAX:
-                tau = _TAU_MAX
-            e0 = _exp(tau * (q0 - hi))
-            e1 = _exp(tau * (q1 - hi))
-            e2 = _exp(tau * (q2 - hi))
-            e3 = _exp(tau * (q3 - hi))
-            scale = 1.0 / (e0 + e1 + e2 + e3)
-            return [e0 * scale, e1 * scale, e2 * scale, e3 * scale]
-    return [0.25, 0.25, 0.25, 0.25]
+fast_boltzmann4 = _make_fast_boltzmann4(False)
+fast_boltzmann4.__doc__ = '`fast_boltzmann` for exactly 4 actions.'
+fast_boltzmann4_modified = _make_fast_boltzmann4(True)
+fast_boltzmann4_modified.__doc__ = '`fast_boltzmann_modified` for exactly 4 actions.'
 
 
 def fast_preferences4(p: Sequence[float]) -> tuple[list[float], float]:

@@ -11,45 +11,17 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
-import tempfile
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from preference_advice_ros.atomic import atomic_write_bytes
 from preference_advice_ros.experiments.loop import RunRecord
 
 RUNS_COLUMNS = ('condition', 'trial', 'run', 'iterations', 'effort', 'avg_reward',
                 'advice_requested', 'advice_accepted')
 RELEVANCE_COLUMNS = ('condition', 'trial', 'run', 'advisee', 'adviser', 'relevance')
 TRIAL_FORMAT = 1
-
-
-def atomic_write_bytes(path: str | Path, data: bytes) -> None:
-    """Write `data` to `path` atomically (temp file + fsync + os.replace)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f'.{path.name}.', suffix='.tmp', dir=path.parent)
-    try:
-        with os.fdopen(fd, 'wb') as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    try:  # make the rename itself durable
-        dir_fd = os.open(path.parent, os.O_RDONLY)
-        try:
-            os.fsync(dir_fd)
-        finally:
-            os.close(dir_fd)
-    except OSError:
-        pass
 
 
 def atomic_write_text(path: str | Path, text: str) -> None:

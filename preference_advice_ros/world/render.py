@@ -16,8 +16,6 @@ import argparse
 import io
 import json
 import math
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -30,6 +28,7 @@ import numpy as np  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Circle, Patch, Rectangle  # noqa: E402
 
+from preference_advice_ros.atomic import atomic_write_bytes  # noqa: E402
 from preference_advice_ros.world.arena import ROBOT_TYPES, ForagingArena, Snapshot  # noqa: E402
 
 _COLOURS = ('#1f77b4', '#d62728', '#2ca02c', '#9467bd', '#ff7f0e', '#17becf', '#e377c2',
@@ -154,22 +153,6 @@ def render_rgb(snap: Snapshot, dpi: int = 80) -> np.ndarray:
         plt.close(fig)
 
 
-def write_atomically(path: str | Path, data: bytes) -> None:
-    """Write `data` to `path` so that a crash leaves either the old file or the new one."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f'.{path.name}.', suffix='.tmp')
-    try:
-        with os.fdopen(fd, 'wb') as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def read_actions(path: str | Path, n_robots: int) -> list[list[int | None]]:
     """Read a run's actions (see the module docstring for the formats).
 
@@ -259,7 +242,7 @@ def render_gif(arena: ForagingArena, seed: int, path: str | Path, steps: int,
     buffer = io.BytesIO()
     frames[0].save(buffer, format='GIF', save_all=True, append_images=frames[1:],
                    duration=frame_ms, loop=0)
-    write_atomically(path, buffer.getvalue())
+    atomic_write_bytes(path, buffer.getvalue())
     return len(frames)
 
 
@@ -298,7 +281,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             except (OSError, ValueError) as error:
                 parser.error(str(error))
         arena.reset(args.seed)
-        write_atomically(args.out, figure_bytes(arena.snapshot(), fmt=fmt, dpi=args.dpi,
+        atomic_write_bytes(args.out, figure_bytes(arena.snapshot(), fmt=fmt, dpi=args.dpi,
                                                 seed=args.seed))
         print(f'wrote {args.out}')
         if args.gif:

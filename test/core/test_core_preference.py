@@ -138,19 +138,21 @@ def advice_sequences(draw: st.DrawFn) -> tuple[list[float], int, list[list[float
 
 
 @settings(max_examples=300)
-@given(advice_sequences(), st.sampled_from([0.0, 0.02]))
+@given(advice_sequences(), st.sampled_from([0.0, 0.02]), st.sampled_from(pf.TEMPERATURES))
 def test_lemma_3_5_and_exploration_bounds_after_accepted_advice(
-        case: tuple[list[float], int, list[list[float]]], p_min: float) -> None:
+        case: tuple[list[float], int, list[list[float]]], p_min: float,
+        temperature: str) -> None:
     q, v, advisers = case
     n = len(q)
     eps = 1.0 / n
-    k = pf.preference_levels(pf.boltzmann(q, v, p_min))
-    for p_m in advisers:
+    k = pf.preference_levels(pf.boltzmann(q, v, p_min, temperature))
+    for index, p_m in enumerate(advisers):
         lam = pf.influence(k, v)
         k = pf.combine(k, pf.preference_levels(p_m), lam)
-        # Lemma 3.5 after each accepted advice.
+        # Lemma 3.5's lower bound after every accepted advice (what exploration needs).
         assert k.min() >= -eps * eps - 1e-12
-        assert k.max() <= (1 - eps) ** 2 + 1e-12
+        if index == 0:  # its upper bound: one advice on the robot's own preferences
+            assert k.max() <= (1 - eps) ** 2 + 1e-12
         # The un-normalised eq 11 numerator >= eps^2 / v; the normalised p_hat >= eps^3 / v.
         numerators = eps + np.sign(k) * np.sqrt(np.abs(k))
         assert numerators.min() >= eps * eps / v - 1e-12
@@ -158,6 +160,33 @@ def test_lemma_3_5_and_exploration_bounds_after_accepted_advice(
         assert p_hat.sum() == pytest.approx(1.0)
         assert p_hat.min() >= eps**3 / v - 1e-12
         assert p_hat.max() <= 1.0 + 1e-12
+
+
+@settings(max_examples=500)
+@given(st.integers(2, 6).flatmap(lambda n: st.tuples(distributions(n), distributions(n))),
+       st.integers(1, 10**6))
+def test_lemma_3_5_upper_bound_for_one_advice(pair: tuple[np.ndarray, np.ndarray],
+                                             v: int) -> None:
+    p_o, p_m = pair
+    k_o = pf.preference_levels(p_o)
+    k_hat = pf.combine(k_o, pf.preference_levels(p_m), pf.influence(k_o, v))
+    eps = 1.0 / p_o.size
+    assert -eps * eps - 1e-12 <= k_hat.min() and k_hat.max() <= (1 - eps) ** 2 + 1e-12
+
+
+def test_lemma_3_5_upper_bound_can_fail_after_two_accepts() -> None:
+    # Found by hypothesis: after a first accept the combined vector is no longer the
+    # preference vector of a distribution, and a second, one-hot adviser pushes one level a
+    # little past (1 - eps)^2. The paper's proof covers one adviser; the lower bound, which
+    # is what exploration (Theorem 3.4) needs, still holds, and eq 11 still normalises.
+    eps = 1.0 / 3
+    k = pf.preference_levels(pf.boltzmann([-15.0, -24.0, -3.0], 12, 0.02, 'modified'))
+    for p_m in ([1 / 3, 2 / 3, 0.0], [0.0, 0.0, 1.0]):
+        k = pf.combine(k, pf.preference_levels(p_m), pf.influence(k, 12))
+    assert k.max() > (1 - eps) ** 2
+    assert k.min() >= -eps * eps
+    p_hat = pf.advised_probabilities(k)
+    assert p_hat.sum() == pytest.approx(1.0) and p_hat.min() >= eps**3 / 12
 
 
 @given(st.lists(st.floats(-1 / 16, 9 / 16), min_size=4, max_size=4))
