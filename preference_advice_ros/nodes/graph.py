@@ -52,7 +52,7 @@ class GraphClient:
             self._executor = None
             self._thread = None
             return
-        self.node = Node(name, context=context)
+        self.node = Node(name, context=context, start_parameter_services=False)
         self._executor = SingleThreadedExecutor(context=context)
         self._executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, name=f'{name}-spin', daemon=True)

@@ -208,8 +208,10 @@ class RobotNode(Node):
 
         self._lockstep_group = MutuallyExclusiveCallbackGroup()
         # The helper node of the advice service and the adviser clients (see the docstring).
+        # Plumbing only: no parameter services or rosout (fewer entities in its wait set).
         self.advice_node = Node('robot_node_advice', namespace=namespace,
-                                context=self.context)
+                                context=self.context, start_parameter_services=False,
+                                enable_rosout=False)
         self._advice_group = ReentrantCallbackGroup()
         self._client_group = ReentrantCallbackGroup()
         self._lock = threading.Lock()  # configure vs. advice answers
