@@ -67,3 +67,19 @@ def test_launch_file_starts_the_package_executables():
     for name in executables:
         assert f"'{name} = preference_advice_ros.nodes." in setup
     assert 'def generate_launch_description' in source
+
+
+def test_every_interface_file_is_built_and_every_field_documented():
+    from pathlib import Path
+
+    root = Path(config_dir()).parent / 'msg_schemas'
+    cmake = (root / 'CMakeLists.txt').read_text()
+    files = sorted([*root.glob('msg/*.msg'), *root.glob('srv/*.srv')])
+    assert files
+    for path in files:
+        assert f'"{path.relative_to(root).as_posix()}"' in cmake, path
+        lines = path.read_text().splitlines()
+        for i, line in enumerate(lines):
+            text = line.strip()
+            if text and not text.startswith('#') and text != '---':
+                assert i > 0 and lines[i - 1].strip().startswith('#'), (path.name, text)
