@@ -425,8 +425,10 @@ class RosTeam:
         self._guarded('begin', (int(run),), self._begin)
 
     def _begin(self, run: int) -> None:
+        # begin_run probes the robot's advisers (up to its adviser_wait, 30 s in team.yaml)
         self._client.call_all(BeginRun, [(f'{ns}/begin_run', BeginRun.Request(run=run))
-                                          for ns in self._ns], self._timeouts.call * 2)
+                                          for ns in self._ns],
+                              max(self._timeouts.call * 2, self._timeouts.start))
 
     def learn(self, states: Sequence[int], rewards: Sequence[float],
               done: Sequence[bool]) -> None:
