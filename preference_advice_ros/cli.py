@@ -21,6 +21,7 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ('bench', 'ros'): ('preference_advice_ros.nodes.bench', 'benchmark the ROS team'),
     ('team',): ('preference_advice_ros.nodes.team', 'start world, robots and coordinator'),
     ('monitor',): ('preference_advice_ros.nodes.monitor', "watch the team's topics live"),
+    ('ask',): ('preference_advice_ros.nodes.ask', 'ask a robot for advice by hand'),
     ('demo',): ('preference_advice_ros.nodes.demo', 'two robot processes exchange advice'),
 }
 
