@@ -133,6 +133,7 @@ class RobotAgent:
         self.polls = 0
         self.accepts = 0
         self._pending: tuple[int, int] | None = None
+        self._chosen_q: float | None = None  # Q(s, a) of the last act, not yet in q_ep
         # SARSA(0) needs a_{t+1}: the last non-terminal transition waits for it.
         self._deferred: tuple[int, int, float, int] | None = None
 
@@ -160,6 +161,7 @@ class RobotAgent:
             ValueError: On an out-of-range state, a missing or non-finite reward.
         """
         self._check_state(state)
+        self._fold_chosen_q()
         pending = self._pending
         if pending is not None:
             if reward is None:
@@ -189,6 +191,12 @@ class RobotAgent:
             v = self._va[state]
             if v < 4294967295:
                 self._va[state] = v + 1
+
+    def _fold_chosen_q(self) -> None:
+        chosen = self._chosen_q
+        if chosen is not None:
+            self.exchange.record(chosen)
+            self._chosen_q = None
 
     def act(self, state: int, advisers: Sequence[Adviser] = ()) -> int:
         """Act phase: ask the mechanism (advisers are only read) and sample an action.
@@ -232,7 +240,9 @@ class RobotAgent:
             if decision.accepted:
                 self.accepted_steps += 1
                 self.accepts += decision.accepted
-        self.exchange.record(row[action])
+        # Advice Exchange's q_ep counts this choice from the next learn phase on, so that
+        # teammates reading it in this act phase see the same value whatever their order.
+        self._chosen_q = row[action]
         self._pending = (state, action)
         self.last_decision = decision
         return action
@@ -260,6 +270,7 @@ class RobotAgent:
             self.learner.update(s0, a0, r0, s1, False, a1)
         self._deferred = None
         self._pending = None
+        self._fold_chosen_q()
         self.mechanism.end_run()
         self.exchange.end_run()
         steps = self.steps
@@ -310,6 +321,7 @@ class RobotAgent:
                 'requested_steps': self.requested_steps, 'accepted_steps': self.accepted_steps,
                 'polls': self.polls, 'accepts': self.accepts,
                 'pending': list(self._pending) if self._pending is not None else None,
+                'chosen_q': self._chosen_q,
                 'deferred': list(self._deferred) if self._deferred is not None else None,
             },
         }
@@ -359,6 +371,8 @@ class RobotAgent:
             run = meta['run_state']
             pending = run['pending']
             deferred = run['deferred']
+            chosen_q = run.get('chosen_q')  # absent in checkpoints written before it existed
+            chosen_q = None if chosen_q is None else float(chosen_q)
             run_values = (int(run['steps']), float(run['total_reward']),
                           int(run['requested_steps']), int(run['accepted_steps']),
                           int(run['polls']), int(run['accepts']))
@@ -379,6 +393,7 @@ class RobotAgent:
         self._pending = (int(pending[0]), int(pending[1])) if pending else None
         self._deferred = ((int(deferred[0]), int(deferred[1]), float(deferred[2]),
                            int(deferred[3])) if deferred else None)
+        self._chosen_q = chosen_q
 
     def __repr__(self) -> str:
         return (f'RobotAgent(name={self.name!r}, robot_type={self.robot_type!r}, '

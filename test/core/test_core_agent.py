@@ -241,3 +241,27 @@ def test_constructor_checks() -> None:
         RobotAgent('a', 'S-NR', 5, 4, PreferenceAdvice(3))
     agent = RobotAgent('a', 'S-NR', 5, 4, PreferenceAdvice(4))
     assert agent.mechanism.kind == 'preference_advice'
+
+
+def test_exchange_stats_do_not_change_in_the_act_phase(tmp_path: Path) -> None:
+    # Teammates read each other's q_ep while acting; it must not depend on who acted first
+    # (the ROS team acts in parallel), so a choice enters q_ep at the next learn phase.
+    agent = RobotAgent('robot_0', 'S-NR', 4, 4, 'advice_exchange', seed=3)
+    agent.learner.q[:] = [[1.0, 2.0, 3.0, 4.0]] * 4
+    agent.begin_run()
+    agent.learn(0, None, False)
+    before = agent.exchange_stats()
+    action = agent.act(0, [])
+    assert agent.exchange_stats() == before
+    agent.save(tmp_path / 'mid.ckpt')  # the choice not yet counted survives a restart
+    agent.learn(1, 1.0, False)
+    after = agent.exchange_stats()
+    assert after.q_ep == pytest.approx([1.0, 2.0, 3.0, 4.0][action], rel=1e-6)
+    restored = RobotAgent('robot_0', 'S-NR', 4, 4, 'advice_exchange', seed=3)
+    restored.load(tmp_path / 'mid.ckpt')
+    restored.learn(1, 1.0, False)
+    assert restored.exchange_stats() == after
+    agent.act(1, [])
+    stats = agent.end_run()  # the last choice is folded in before cq and bq
+    assert stats.steps == 2 and agent.exchange_stats().runs == 1
+    assert agent.exchange_stats().cq == pytest.approx(agent.exchange_stats().bq)

@@ -213,8 +213,10 @@ def test_a_crashed_run_resumes_without_duplicate_or_missing_rows(suite, tmp_path
 def test_ctrl_c_stops_cleanly_keeps_completed_trials_and_exits_130(tmp_path, wait_until):
     out = tmp_path / 'quick'
     process = subprocess.Popen(
+        # 45 trials of the quick preset: far more work than can finish between the first
+        # completed trial and the signal, whatever the machine's speed.
         [sys.executable, '-m', 'preference_advice_ros.cli', 'experiments', '--quick', '--exp',
-         '1', '--trials', '4', '--jobs', '2', '--out', str(out)],
+         '1', '--trials', '15', '--jobs', '2', '--out', str(out)],
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         start_new_session=True)
     try:
@@ -229,7 +231,7 @@ def test_ctrl_c_stops_cleanly_keeps_completed_trials_and_exits_130(tmp_path, wai
     assert 'Traceback' not in stderr
     assert 'interrupted' in stderr and 'Rerun the same command' in stderr
     files = list(out.glob('exp1/trials/*/*.json'))
-    assert 1 <= len(files) < 12
+    assert 1 <= len(files) < 45
     runs = load_settings(quick=True).runs_team
     for path in files:
         assert len(results.read_json(path)['runs']) == runs
