@@ -189,6 +189,17 @@ class _Progress:
         self.labels = {job.ident: job.label() for job in todo}
         self.jobs = {job.ident: job for job in todo}
         self.next_run = {job.ident: 0 for job in todo}
+        # Runs still to do, counted per signature and run index: the ETA is then a sum over
+        # signatures x runs, not over every run of the suite (124,500 at paper scale, which
+        # cost the client a fifth of a core when summed every second).
+        self.pending: dict[tuple[object, ...], list[int]] = {}
+        self.example: dict[tuple[object, ...], jobs.ExpertJob | jobs.TrialJob] = {}
+        for job in todo:
+            counts = self.pending.setdefault(_signature(job), [])
+            counts.extend([0] * (job.runs - len(counts)))
+            for run in range(job.runs):
+                counts[run] += 1
+            self.example.setdefault(_signature(job), job)
         self.by_signature: dict[tuple[object, ...], dict[int, list[int]]] = {}
         self.per_robot: dict[int, list[float]] = {}
         self.estimated_at = time.perf_counter()
@@ -222,8 +233,9 @@ class _Progress:
 
     def remaining(self) -> float:
         """The expected robot-steps of every run still to do."""
-        return sum(self._expected(job, run) for ident, job in self.jobs.items()
-                   for run in range(self.next_run[ident], job.runs))
+        return sum(n * self._expected(self.example[signature], run)
+                   for signature, counts in self.pending.items()
+                   for run, n in enumerate(counts) if n)
 
     def _estimate(self) -> None:
         if self.bar is None:
@@ -239,7 +251,12 @@ class _Progress:
         job = self.jobs.get(ident)
         if job is not None:
             self.learn(job, run, steps)
-            self.next_run[ident] = max(self.next_run[ident], run + 1)
+            first = self.next_run[ident]
+            if run + 1 > first:
+                counts = self.pending[_signature(job)]
+                for done in range(first, run + 1):
+                    counts[done] -= 1
+                self.next_run[ident] = run + 1
         if self.bar is None:
             return
         elapsed = max(time.perf_counter() - self.start, 1e-9)

@@ -9,6 +9,7 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pins
 import pytest
 
@@ -155,3 +156,20 @@ def test_the_eta_weighs_the_runs_to_do_by_the_robot_steps_of_finished_ones(base)
     assert progress.remaining() == 120 + 40 + 10  # the other trial of the same condition
     progress.update(second.ident, 0, 3, 130, 130)
     assert progress.remaining() == (40 + 10)  # its run 1 and 2 as the first trial's
+
+
+def test_the_eta_over_a_whole_plan_equals_the_sum_over_every_run_still_to_do(base):
+    from preference_advice_ros.experiments import suite
+
+    the_plan = suite.plan(_options(base))
+    todo = [*the_plan.expert_jobs.values(), *the_plan.trial_jobs.values()]
+    progress = suite._Progress(todo, enabled=False)
+    rng = np.random.default_rng(3)
+    for _ in range(60):  # runs finish out of order across jobs, some reported twice
+        job = todo[int(rng.integers(len(todo)))]
+        run = min(progress.next_run[job.ident] + int(rng.integers(0, 2)), job.runs - 1)
+        steps = int(rng.integers(1, 500))
+        progress.update(job.ident, run, job.runs, steps, steps)
+        brute = sum(progress._expected(j, r) for j in todo
+                    for r in range(progress.next_run[j.ident], j.runs))
+        assert progress.remaining() == pytest.approx(brute)
