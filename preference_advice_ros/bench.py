@@ -131,17 +131,17 @@ def section(facts: dict[str, str], world: dict[str, str], core: dict[str, str],
     return '\n'.join(lines)
 
 
-def replace_section(text: str, body: str) -> str:
-    """`text` with the part between the markers replaced by `body`.
+def replace_section(text: str, body: str, begin: str = BEGIN, end: str = END) -> str:
+    """`text` with the part between the markers `begin` and `end` replaced by `body`.
 
     Raises:
         ValueError: If the markers are missing or out of order.
     """
-    start = text.find(BEGIN)
-    end = text.find(END)
-    if start < 0 or end < start:
-        raise ValueError(f'the README has no {BEGIN} ... {END} section')
-    return text[:start + len(BEGIN)] + '\n' + body + '\n' + text[end:]
+    start = text.find(begin)
+    stop = text.find(end)
+    if start < 0 or stop < start:
+        raise ValueError(f'the README has no {begin} ... {end} section')
+    return text[:start + len(begin)] + '\n' + body + '\n' + text[stop:]
 
 
 def main(argv: Sequence[str] | None = None) -> int:

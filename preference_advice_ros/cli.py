@@ -16,6 +16,8 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ('study',): ('preference_advice_ros.experiments.study',
                  "study divergences: the paper vs the authors' code, option by option"),
     ('sweep',): ('preference_advice_ros.experiments.sweep', 'the experiments over a value grid'),
+    ('publish',): ('preference_advice_ros.experiments.publish',
+                   "copy a finished suite into docs/, rewrite the README's claims table"),
     ('render',): ('preference_advice_ros.world.render', 'draw the arena (Fig. 1)'),
     ('bench', 'core'): ('preference_advice_ros.core.bench', 'benchmark the learning core'),
     ('bench', 'world'): ('preference_advice_ros.world.bench', 'benchmark the arena'),

@@ -171,6 +171,12 @@ def write_outputs(options: SuiteOptions, plan: Plan) -> list[Path]:
         checked = claims.check_experiment(number, c, options.stats)
         sections.append(report.Section(spec, c, figs, checked,
                                        report.extra_tables(number, c, options.stats)))
+    claims_path = out / 'claims.csv'
+    results.atomic_write_text(claims_path, results.csv_text(
+        results.CLAIMS_COLUMNS,
+        [(s.spec.number, c.key, c.figure, c.statement, c.verdict, int(c.holds), c.evidence)
+         for s in sections for c in s.claims]))
+    files.append(claims_path)
     report_path = out / 'report.md'
     results.atomic_write_text(report_path, report.render(
         sections, settings=options.settings, stats_settings=options.stats,

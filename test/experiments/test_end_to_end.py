@@ -72,6 +72,10 @@ def test_every_file_and_figure_is_written(suite):
         for name in names:
             assert f'(exp{number}/{name}.png)' in report
     assert 'holds' in report and 'runs 1-' in report
+    claims = _rows(out / 'claims.csv')  # one row per claim row of the report's tables
+    assert len(claims) == sum(line.startswith(f'| {c["claim"]} |')
+                              for c in claims for line in report.splitlines()) > 20
+    assert {c['experiment'] for c in claims} == {'1', '2', '3', '4', '5'}
     manifest = json.loads((out / 'manifest.json').read_text())
     assert manifest['settings']['trials'] == 2 and manifest['experiments'] == [1, 2, 3, 4, 5]
     assert manifest['seeds']['experiment_seed'] == 7
