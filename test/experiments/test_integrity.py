@@ -173,3 +173,53 @@ def test_the_eta_over_a_whole_plan_equals_the_sum_over_every_run_still_to_do(bas
         brute = sum(progress._expected(j, r) for j in todo
                     for r in range(progress.next_run[j.ident], j.runs))
         assert progress.remaining() == pytest.approx(brute)
+
+
+@pytest.fixture
+def read_only(tmp_path, monkeypatch):
+    """A folder on a read-only filesystem: a real read-only tmpfs where this user may mount
+    (root in a container), else the same errors injected where the suite meets them
+    (PREFERENCE_ADVICE_TEST_NO_MOUNT=1 forces the injected errors)."""
+    import os
+    import subprocess
+
+    where = tmp_path / 'ro'
+    where.mkdir()
+    (where / 'results').mkdir()
+    mounted = os.environ.get('PREFERENCE_ADVICE_TEST_NO_MOUNT') is None and shutil.which(
+        'mount') is not None and subprocess.run(
+        ['mount', '-t', 'tmpfs', '-o', 'size=1m', 'none', str(where)],
+        capture_output=True).returncode == 0
+    if mounted:
+        (where / 'results').mkdir()
+        subprocess.run(['mount', '-o', 'remount,ro', str(where)], check=True)
+    else:
+        real_access, real_mkdir = os.access, Path.mkdir
+
+        def access(path, mode, *args, **kwargs):
+            if str(path).startswith(str(where)) and mode & os.W_OK:
+                return False
+            return real_access(path, mode, *args, **kwargs)
+
+        def mkdir(self, *args, **kwargs):
+            if str(self).startswith(str(where)) and not self.exists():
+                raise OSError(errno.EROFS, 'Read-only file system', str(self))
+            return real_mkdir(self, *args, **kwargs)
+
+        monkeypatch.setattr(os, 'access', access)
+        monkeypatch.setattr(Path, 'mkdir', mkdir)
+    yield where
+    if mounted:
+        subprocess.run(['umount', str(where)], check=True)
+
+
+@pytest.mark.parametrize('out', ['results', 'new/results'])
+def test_a_read_only_out_is_one_line_and_exit_2_and_nothing_written(read_only, capsys, out):
+    before = sorted(read_only.rglob('*'))
+    assert cli.main(['--quick', '--exp', '1', '--out', str(read_only / out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and 'Traceback' not in err
+    assert err.startswith(f'preference-advice experiments: --out {read_only / out} ')
+    assert ('is not writable' in err if out == 'results'
+            else 'cannot be created: Read-only file system' in err)
+    assert sorted(read_only.rglob('*')) == before
