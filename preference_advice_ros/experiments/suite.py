@@ -578,4 +578,25 @@ def manifest_data(options: SuiteOptions, the_plan: Plan, computed: int, kept: in
         'compute_seconds': compute_seconds,
         'wall_seconds': seconds,
         'robot_steps_per_second': steps / compute_seconds if compute_seconds > 0 else 0.0,
+        'all_jobs': all_jobs_totals(the_plan),
     }
+
+
+def all_jobs_totals(the_plan: Plan) -> dict[str, float]:
+    """Robot-steps, seconds and CPU seconds of every job of the plan, kept or computed now.
+
+    A suite resumed over several invocations computes part of its jobs each time; these totals,
+    read from the trial files and experts' meta.json, are what the whole suite cost.
+    """
+    totals = {'jobs': 0, 'robot_steps': 0, 'job_seconds': 0.0, 'cpu_seconds': 0.0}
+    files = [Path(job.path) for job in the_plan.trial_jobs.values()]
+    files += [Path(job.directory) / jobs.EXPERT_META for job in the_plan.expert_jobs.values()]
+    for path in files:
+        data = results.read_json(path)
+        if not isinstance(data, dict):
+            continue
+        totals['jobs'] += 1
+        totals['robot_steps'] += int(data.get('robot_steps', 0))
+        totals['job_seconds'] += float(data.get('seconds', 0.0))
+        totals['cpu_seconds'] += float(data.get('cpu_seconds', 0.0))
+    return totals

@@ -22,6 +22,7 @@ import pytest
 from output_lines import sigint_as_in_a_terminal
 
 from preference_advice_ros.experiments import jobs, results
+from preference_advice_ros.experiments import suite as suite_module
 from preference_advice_ros.experiments.settings import Settings, StatsSettings, load_settings
 from preference_advice_ros.experiments.suite import SuiteOptions, plan, run_suite
 
@@ -80,6 +81,9 @@ def test_every_file_and_figure_is_written(suite):
     assert manifest['settings']['trials'] == 2 and manifest['experiments'] == [1, 2, 3, 4, 5]
     assert manifest['seeds']['experiment_seed'] == 7
     assert manifest['robot_steps_computed'] == result.robot_steps > 0
+    totals = manifest['all_jobs']  # every job computed now: the totals are this run's
+    assert totals['jobs'] == result.computed and totals['robot_steps'] == result.robot_steps
+    assert 0 < totals['cpu_seconds'] and 0 < totals['job_seconds']
     assert {'numpy', 'scipy', 'matplotlib', 'pybullet'} <= set(manifest['versions'])
     assert 'commit' in manifest['git'] and manifest['wall_seconds'] > 0
 
@@ -159,6 +163,9 @@ def test_a_rerun_keeps_every_completed_trial(suite):
     again = run_suite(dataclasses.replace(_options(out, 2), outputs=False),
                       on_message=lambda text: None)
     assert again.computed == 0 and again.robot_steps == 0 and again.kept > 0
+    totals = suite_module.all_jobs_totals(plan(_options(out, 2)))  # kept jobs still count
+    first = json.loads((out / 'manifest.json').read_text())['all_jobs']
+    assert totals == first and totals['jobs'] == again.kept
 
 
 def test_one_trial_rerun_alone_reproduces_its_rows(suite, tmp_path):
