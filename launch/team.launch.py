@@ -197,8 +197,8 @@ def generate_launch_description():  # noqa: ANN201
         DeclareLaunchArgument('robots', default_value='S-NR S-NR S-NR S-NR',
                               description='robot types in robot order (S-NR F-NR S-R F-R)'),
         DeclareLaunchArgument('exp', default_value='',
-                              description='experiments for the coordinator, e.g. 2 or "1 3" '
-                                          '(empty: no coordinator, the team stays up)'),
+                              description='experiments for the coordinator (1..7), e.g. 2 or '
+                                          '"1 3" (empty: no coordinator, the team stays up)'),
         DeclareLaunchArgument('trials', default_value='0',
                               description='trials per condition (0: '
                                           f'{config_says("trials")}, the paper\'s scale)'),

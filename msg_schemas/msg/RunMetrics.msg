@@ -1,7 +1,7 @@
 # The metrics of one completed run of one experiment condition (paper section 5).
 # Published by the coordinator on `run_metrics` at the end of every run.
 
-# Experiment number, 1..5.
+# Experiment number, 1..7 (6 and 7 beyond the paper).
 uint8 experiment
 # Condition name, for example preference_advice.
 string condition
@@ -21,3 +21,8 @@ bool has_advice
 float64 advice_requested
 # Share of robot steps at which at least one advice was accepted, in [0, 1].
 float64 advice_accepted
+# Advisers asked by all robots in the run (one advice request and one answer each); 0
+# without advice.
+uint32 advice_polls
+# Advice followed by all robots in the run; 0 without advice.
+uint32 advice_given

@@ -116,7 +116,8 @@ def run_metrics_message(experiment: int, condition: str, trial: int, run: int,
         iterations=int(record.iterations), effort=int(record.effort),
         avg_reward=float(record.avg_reward), has_advice=has_advice,
         advice_requested=float(record.advice_requested) if has_advice else nan,
-        advice_accepted=float(record.advice_accepted) if has_advice else nan)
+        advice_accepted=float(record.advice_accepted) if has_advice else nan,
+        advice_polls=int(record.advice_polls or 0), advice_given=int(record.advice_given or 0))
 
 
 def robot_run_from_end(response: EndRun.Response):  # noqa: ANN201
@@ -126,4 +127,5 @@ def robot_run_from_end(response: EndRun.Response):  # noqa: ANN201
     return RobotRun(int(response.steps), int(response.requested_steps),
                     int(response.accepted_steps), float(response.total_reward),
                     tuple(zip(response.advisers, (float(w) for w in response.relevance),
-                              strict=True)))
+                              strict=True)), int(response.advice_polls),
+                    int(response.advice_given))

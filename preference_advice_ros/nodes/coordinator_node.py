@@ -7,8 +7,10 @@ It drives the experiment runner (the same code as `preference-advice experiments
 same result files: DIR/exp<N>/runs.csv, relevance.csv, figures, report.md, manifest.json)
 with its `RosBackend` as the trials' backend (`ros`), attached to the robots (/robot_<i>) and the
 world (/world) already on the graph, and publishes every run's metrics on `run_metrics`
-(RunMetrics). Frozen virtual experts of experiments 3-5 are started by the coordinator as
-robot_node processes of its own.
+(RunMetrics). Frozen virtual experts of experiments 3-7 are started by the coordinator as
+robot_node processes of its own; every trial's configuration gives each robot its
+condition's mechanism (a budgeted baseline in experiment 7), learning values (its budget)
+and the corruption of its answers (experiment 6).
 
 The runner works in a thread of its own; the main thread spins the node (the service
 responses the runner waits for are taken there). Ctrl-C (once or more) stops the runner at
@@ -32,6 +34,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
+from preference_advice_ros.experiments.cli import EXPERIMENTS
 from preference_advice_ros.nodes.parameters import (
     ParameterError,
     Spec,
@@ -47,7 +50,9 @@ from preference_advice_ros.ros_backend.backend import RosBackend, Timeouts
 from preference_advice_ros.ros_backend.graph import GraphClient
 
 PARAMETERS = (
-    Spec('experiments', [1, 2, 3, 4, 5], 'Experiments to run (1..5, paper sections 4.1-4.5).'),
+    Spec('experiments', list(EXPERIMENTS), 'Experiments to run: 1..5 (paper sections '
+         '4.1-4.5), 6 (adversarial and unreliable advisers) and 7 (budgeted advising '
+         'baselines).'),
     Spec('trials', 0, 'Trials per condition; 0: config/experiments.yaml (paper: 15). The '
          'plan is logged at start.', 0, 10_000),
     Spec('runs', 0, 'Runs per trial for every experiment; 0: config/experiments.yaml '
@@ -89,9 +94,9 @@ class CoordinatorNode(Node):
         values = declare(self, PARAMETERS)
         name = self.get_fully_qualified_name()
         experiments = values['experiments']
-        if not experiments or any(e not in (1, 2, 3, 4, 5) for e in experiments):
-            raise ParameterError(name, 'experiments',
-                                 f'{experiments!r}: each must be one of 1, 2, 3, 4, 5')
+        if not experiments or any(e not in EXPERIMENTS for e in experiments):
+            raise ParameterError(name, 'experiments', f'{list(experiments)!r}: each must be one '
+                                 f'of {", ".join(map(str, EXPERIMENTS))}')
         values['out'] = str(Path(values['out']).expanduser().resolve())
         self.values = values
         self.exit_code = 0

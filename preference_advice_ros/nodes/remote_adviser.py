@@ -10,6 +10,10 @@ waits without a timeout and deadlocks a single-threaded executor).
 An adviser that is not on the graph, does not answer in time, or answers with an error or a
 malformed answer is unavailable for that request: `advise` returns None, the mechanism goes
 on without it, and the failure is counted.
+
+An answer also says how often the adviser has visited the state (`visits`), which the ad hoc
+advisers (AdHocTD, AdHocVisit: P_give falls with n_m(s)) read through `visit_count(state)`
+right after `advise(state)`, as they read a local adviser's learner.
 """
 
 from __future__ import annotations
@@ -96,6 +100,7 @@ class RemoteAdviser:
         self.counters = AdviserCounters()
         self.failed_since_mark = 0
         self.tick = 0
+        self._visits: tuple[int, int] | None = None  # (state, n_m(state)) of the last answer
 
     def mark(self, tick: int = 0) -> None:
         """Start an act phase: count failures afresh; ask for answers at lockstep `tick`."""
@@ -153,8 +158,17 @@ class RemoteAdviser:
                 return False
             time.sleep(0.01)
 
+    def visit_count(self, state: int) -> int | None:
+        """n_m(state) as the adviser's last answer said, or None when that was another state.
+
+        `core.baselines.adviser_visits` reads it right after `advise(state)`.
+        """
+        last = self._visits
+        return last[1] if last is not None and last[0] == state else None
+
     def advise(self, state: int) -> Advice | None:
         """Return the adviser's advice for `state`, or None when it is unavailable."""
+        self._visits = None
         own = self._own_preferences
         response = self._call(self._advice_client, RequestAdvice.Request(
             requester=self._requester, state=int(state), tick=self.tick,
@@ -174,6 +188,7 @@ class RemoteAdviser:
             self._fail(f'{self.name} sent a malformed answer: {error}')
             return None
         self.counters.answered += 1
+        self._visits = (int(state), int(response.visits))
         return advice
 
     def exchange_stats(self) -> ExchangeStats | None:

@@ -36,6 +36,7 @@ built at start). Topics number runs from 1 and trials from 0, as runs.csv does.
 
 from __future__ import annotations
 
+import json
 import os
 import queue
 import re
@@ -59,9 +60,16 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from preference_advice_ros.atomic import atomic_write_bytes
 from preference_advice_ros.core.agent import RobotAgent
+from preference_advice_ros.core.baselines import adviser_visits
 from preference_advice_ros.core.checkpoint import CheckpointError, CheckpointStore
-from preference_advice_ros.core.corruption import CORRUPTIONS, corrupt, corruption_seed
+from preference_advice_ros.core.corruption import (
+    CORRUPTIONS,
+    RandomAdviser,
+    corrupt,
+    corruption_seed,
+)
 from preference_advice_ros.core.factory import kept_relevance, make_agent
 from preference_advice_ros.core.params import LEARNING_PARAMS, MECHANISMS
 from preference_advice_ros.nodes import conversions, faults
@@ -147,6 +155,32 @@ def learning_specs() -> list[Spec]:
 
 def _safe(text: str) -> str:
     return _SAFE.sub('_', text) or '_'
+
+
+class RandomDraws:
+    """A random adviser's generator as a checkpoint (`CheckpointStore` saves and loads it).
+
+    A rollback to the end of run n must give the answers the adviser would give after n
+    runs: its generator's state then is kept beside the learner's checkpoint.
+    """
+
+    def __init__(self, adviser: RandomAdviser) -> None:
+        self.adviser = adviser
+
+    def save(self, path: Path) -> None:
+        """Write the generator's state as JSON, atomically."""
+        atomic_write_bytes(path, json.dumps(self.adviser.rng.bit_generator.state).encode())
+
+    def load(self, path: Path) -> None:
+        """Set the generator to the state in `path`.
+
+        Raises:
+            CheckpointError: If the file is missing or is not a generator's state.
+        """
+        try:
+            self.adviser.rng.bit_generator.state = json.loads(Path(path).read_text())
+        except (OSError, ValueError, TypeError, KeyError) as error:
+            raise CheckpointError(f"{path}: not a random adviser's state ({error})") from None
 
 
 class RobotNode(Node):
@@ -342,14 +376,48 @@ class RobotNode(Node):
                 self._client_group)
         return self._clients_by_ns[key]
 
+    def _draws(self, trial: str) -> CheckpointStore:
+        """A random adviser's generator states of `trial`, beside the learner's checkpoints."""
+        return CheckpointStore(self.checkpoint_dir / _safe(trial),
+                               f'{self.robot_name}.random_after_', digits=6,
+                               keep=KEEP_CHECKPOINTS)
+
     def _checkpoints(self, trial: str) -> CheckpointStore:
         """This robot's checkpoints of `trial`: <checkpoint_dir>/<trial>/robot_<i>.after_<n>."""
         return CheckpointStore(self.checkpoint_dir / _safe(trial), f'{self.robot_name}.after_',
                                digits=6, keep=KEEP_CHECKPOINTS)
 
+    def _trial_params(self, learning: str) -> tuple[dict, str]:
+        """The learning parameters of a trial: `learning` (ConfigureRobot) over the node's.
+
+        Returns:
+            (section -> parameter object, error); the error is '' on success.
+        """
+        if not learning:
+            return self._params, ''
+        try:
+            sections = json.loads(learning)
+        except ValueError as error:
+            return {}, f'learning is not JSON: {error}'
+        if not isinstance(sections, dict) or not all(
+                isinstance(v, dict) for v in sections.values()):
+            return {}, ('learning must be a JSON object {section: {key: value}}, got '
+                        f'{learning[:200]!r}')
+        unknown = sorted(set(sections) - set(LEARNING_PARAMS))
+        if unknown:
+            return {}, f'learning: unknown section(s) {unknown}; known: {sorted(LEARNING_PARAMS)}'
+        params = dict(self._params)
+        try:
+            for section, values in sections.items():
+                params[section] = LEARNING_PARAMS[section].from_mapping(values)
+        except (TypeError, ValueError) as error:
+            return {}, f'learning: {error}'
+        return params, ''
+
     def _configure(self, *, trial: str, robot_type: str, mechanism: str, seed: int,
                    advisers: list[str], namespaces: list[str], team: list[str], frozen: bool,
-                   load: str, restore_runs: int, write_checkpoints: bool = True) -> str:
+                   load: str, restore_runs: int, write_checkpoints: bool = True,
+                   advice_corruption: str = '', learning: str = '') -> str:
         """Build (or restore) the learner; return an error, or '' on success."""
         if robot_type != self.robot_type:
             return (f'robot_type {robot_type!r} requested, this robot is {self.robot_type} '
@@ -360,22 +428,33 @@ class RobotNode(Node):
             return (f'{len(advisers)} advisers but {len(namespaces)} adviser namespaces')
         if self.robot_name in advisers:
             return f'{self.robot_name} cannot be its own adviser'
+        corruption = advice_corruption or self.advice_corruption
+        if corruption not in CORRUPTIONS:
+            return f'advice_corruption {corruption!r} is not one of {", ".join(CORRUPTIONS)}'
+        params, error = self._trial_params(learning)
+        if error:
+            return error
         try:
             agent = make_agent(self.robot_name, self.robot_type, mechanism, seed, self.n_states,
-                               self.n_actions, self._params)
+                               self.n_actions, params)
             if load:
                 agent.load(load, check_name=False)
             if frozen:
                 agent.freeze()
+            # Its answers, corrupted for every advisee (the random adviser's own seed). Wrapped
+            # before a restore: a frozen novice is the learner as the trial started, as in the
+            # embedded backend, not as it was rolled back to.
+            answerer = corrupt(agent, corruption, corruption_seed(seed)
+                               if corruption == 'random' else None)
             if restore_runs >= 0 and not frozen:
                 self._checkpoints(trial).restore(agent, restore_runs)
-            # Its answers, corrupted for every advisee (the random adviser's own seed).
-            answerer = corrupt(agent, self.advice_corruption, corruption_seed(seed)
-                               if self.advice_corruption == 'random' else None)
+                if isinstance(answerer, RandomAdviser):
+                    self._draws(trial).restore(RandomDraws(answerer), restore_runs)
         except (CheckpointError, OSError, ValueError) as error:
             return f'cannot build the learner: {error}'
         if restore_runs < 0 and write_checkpoints and not frozen:
             self._checkpoints(trial).clear()  # a new trial of the same name starts afresh
+            self._draws(trial).clear()
         remote = [self._adviser(a, ns) for a, ns in zip(advisers, namespaces, strict=True)]
         if mechanism == 'preference':  # Advice Exchange needs an adviser's Q statistics
             remote += self._extra_advisers()
@@ -386,6 +465,7 @@ class RobotNode(Node):
             self.advisers = remote
             self.trial = trial
             self.mechanism = mechanism
+            self.corruption = corruption
             self.frozen = frozen
             self._write_checkpoints = write_checkpoints and not frozen
         return ''
@@ -429,6 +509,10 @@ class RobotNode(Node):
             own_name=self.robot_name, team=team, n_states=self.n_states, n_actions=self.n_actions,
             requester=request.requester, state=request.state,
             advisee_preferences=request.advisee_preferences, advise=answerer.advise)
+        if reply.success:
+            # n_m(s), read with the answer (after the same tick's learn): the ad hoc advisers'
+            # P_give needs it, and a remote adviser has no other way to say it.
+            response.visits = int(adviser_visits(answerer, int(request.state)) or 0)
         return conversions.fill_advice_response(response, self.robot_name, reply)
 
     def _on_exchange_stats(self, request: GetExchangeStats.Request,
@@ -452,7 +536,8 @@ class RobotNode(Node):
             trial=request.trial, robot_type=request.robot_type, mechanism=request.mechanism,
             seed=int(request.seed), advisers=list(request.advisers),
             namespaces=list(request.adviser_namespaces), team=list(request.team),
-            frozen=request.frozen, load=request.load, restore_runs=int(request.restore_runs))
+            frozen=request.frozen, load=request.load, restore_runs=int(request.restore_runs),
+            advice_corruption=request.advice_corruption, learning=request.learning)
         response.success = not error
         response.error = error
         response.completed_runs = int(self.agent.runs)
@@ -462,6 +547,8 @@ class RobotNode(Node):
             self.get_logger().info(
                 f'configured for trial {request.trial}: {request.mechanism}, seed '
                 f'{request.seed}, advisers {", ".join(request.advisers) or "none"}'
+                + (f', answers corrupted: {self.corruption}' if self.corruption != 'none'
+                   else '')
                 + (f', restored after {request.restore_runs} runs'
                    if request.restore_runs >= 0 else ''))
         return response
@@ -582,6 +669,8 @@ class RobotNode(Node):
         if self._write_checkpoints:
             try:
                 self._checkpoints(self.trial).save(agent, agent.runs)  # atomic (core)
+                if isinstance(self._answerer, RandomAdviser):
+                    self._draws(self.trial).save(RandomDraws(self._answerer), agent.runs)
             except OSError as error:
                 response.success = False
                 response.error = f'checkpoint not written: {error}'
@@ -599,6 +688,8 @@ class RobotNode(Node):
         response.unavailable_advice = int(self._unavailable_run)
         response.advice_requests = int(sum(a.counters.requests for a in self.advisers)
                                        - self._requests_at_begin)
+        response.advice_polls = int(stats.polls)
+        response.advice_given = int(stats.accepts)
         return response
 
 

@@ -12,8 +12,12 @@ nav2_simple_commander's BasicNavigator holds a navigation's. Two modes:
   `make_team_and_world`, registered by import path, starts a world and robot processes for
   every trial under a fresh prefix and stops them when it ends.
 
-Virtual experts (experiments 3-5) are robot_node processes started for the trial under
-<prefix>/experts/robot_<k>, loaded frozen from the runner's checkpoints.
+Virtual experts (experiments 3-7) are robot_node processes started for the trial under
+<prefix>/experts/robot_<k>, loaded frozen from the runner's checkpoints. Every trial's
+ConfigureRobot gives each robot and expert what its condition sets beyond the team and the
+mechanism: the corruption of its answers (experiment 6) and the trial's learning values (a
+budgeted baseline's budget, experiment 7), so one running team runs every condition. The
+communication counts of a run (advisers asked, advice followed) come back in end_run.
 
 Faults. Every call has a timeout. When a robot or the world fails in the middle of a run
 (killed, hung), the team waits for it to come back (a launcher respawns it, or a person
@@ -34,6 +38,7 @@ went unanswered is then kept with a warning, as before, and any other is an erro
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 import threading
@@ -384,17 +389,26 @@ class RosTeam(_TrialPart):
     def _requests(self, restore_runs: int) -> list[tuple[str, ConfigureRobot.Request]]:
         calls = []
         team = list(self.names)
-        for robot, ns in zip(self._spec.robots, self._ns, strict=True):
+        spec = self._spec
+        # The condition's corruption and learning values (a baseline's budget) go with every
+        # trial's configuration, so that a running team takes them as the embedded one does.
+        corrupted = dict(spec.corruptions)
+        learning = json.dumps({section: dict(values) for section, values
+                               in spec.learning.items()}, sort_keys=True) \
+            if spec.learning else ''
+        for robot, ns in zip(spec.robots, self._ns, strict=True):
             calls.append((f'{ns}/configure', ConfigureRobot.Request(
                 trial=self._trial, robot_type=robot.robot_type, mechanism=robot.mechanism,
                 seed=int(robot.seed), advisers=list(robot.advisers),
                 adviser_namespaces=[self._where[a] for a in robot.advisers], team=team,
-                frozen=False, load='', restore_runs=restore_runs)))
-        for expert, ns in zip(self._spec.experts, self._expert_ns, strict=True):
+                frozen=False, load='', restore_runs=restore_runs,
+                advice_corruption=corrupted.get(robot.name, 'none'), learning=learning)))
+        for expert, ns in zip(spec.experts, self._expert_ns, strict=True):
             calls.append((f'{ns}/configure', ConfigureRobot.Request(
                 trial=self._trial, robot_type=expert.robot_type, mechanism='none',
                 seed=int(expert.seed), advisers=[], adviser_namespaces=[], team=team,
-                frozen=True, load=str(expert.path), restore_runs=-1)))
+                frozen=True, load=str(expert.path), restore_runs=-1,
+                advice_corruption=corrupted.get(expert.name, 'none'), learning=learning)))
         return calls
 
     def _configure(self, restore_runs: int) -> None:
@@ -677,12 +691,6 @@ def _sink() -> TextIO | None:
     return open(os.devnull, 'w')  # noqa: SIM115 - lives as long as the nodes it serves
 
 
-def _corruption(spec: TeamSpec, name: str) -> dict[str, str]:
-    """The `advice_corruption` parameter of robot or expert `name`, if it is corrupted."""
-    kinds = [kind for adviser, kind in spec.corruptions if adviser == name]
-    return {'advice_corruption': kinds[0]} if kinds else {}
-
-
 def _start_experts(spec: TeamSpec, prefix: str, sink: TextIO | None) -> tuple[
         list[NodeProcess], list[str]]:
     processes, namespaces = [], []
@@ -695,8 +703,7 @@ def _start_experts(spec: TeamSpec, prefix: str, sink: TextIO | None) -> tuple[
             f'expert_{k}', NODE_MODULES['robot_node'],
             ros_args(ns, {'robot_id': index, 'robot_type': expert.robot_type,
                           'mechanism': 'none', 'team_size': max(1, len(spec.robots)),
-                          'frozen': True, 'publish': False, **dotted(spec.learning),
-                          **_corruption(spec, expert.name)},
+                          'frozen': True, 'publish': False, **dotted(spec.learning)},
                      team_params_files('robot')),
             sink=sink))
         namespaces.append(ns)
@@ -716,8 +723,7 @@ def _start_team(spec: TeamSpec, prefix: str, sink: TextIO | None) -> list[NodePr
                 i, robot.robot_type, namespace_prefix=prefix, sink=sink,
                 params_files=team_params_files('robot'),
                 params={'team_size': len(spec.robots), 'mechanism': robot.mechanism,
-                        'publish': False, **dotted(spec.learning),
-                        **_corruption(spec, robot.name)}))
+                        'publish': False, **dotted(spec.learning)}))
     except BaseException:
         stop_all(processes)
         raise

@@ -29,6 +29,7 @@ import time
 from collections.abc import Sequence
 
 from preference_advice_ros import profiles
+from preference_advice_ros.experiments.cli import EXPERIMENTS
 from preference_advice_ros.ros_backend.processes import (
     NODE_MODULES,
     NodeProcess,
@@ -52,8 +53,9 @@ def parser() -> argparse.ArgumentParser:
                    default=['S-NR'] * 4,
                    help=f'robot types in robot order, from {" ".join(ROBOT_TYPES)} '
                         '(default: four S-NR, experiment 1)')
-    p.add_argument('--exp', type=int, nargs='+', choices=(1, 2, 3, 4, 5), metavar='N',
-                   help='experiments for the coordinator; without it no coordinator starts')
+    p.add_argument('--exp', type=int, nargs='+', choices=EXPERIMENTS, metavar='N',
+                   help=f'experiments for the coordinator ({", ".join(map(str, EXPERIMENTS))}); '
+                        'without it no coordinator starts')
     p.add_argument('--trials', type=int, default=0, help='trials per condition (0: config)')
     p.add_argument('--runs', type=int, default=0, help='runs per trial (0: config)')
     p.add_argument('--seed', type=int, default=-1, help='experiment seed (-1: config)')
