@@ -121,7 +121,8 @@ PARAMETERS = (
          '(experiment 6, core/corruption.py): liar = its preference levels mirrored in rank '
          '(it recommends its worst action), random = fresh random levels each answer, frozen '
          '= the answers of its learner as it was when configured. Its own learning and its '
-         'exchange statistics stay honest.', choices=CORRUPTIONS),
+         "exchange statistics stay honest. A coordinator sets each trial's in configure "
+         '(its advice_corruption field; empty keeps this one).', choices=CORRUPTIONS),
     Spec('extra_advice_timeout', 3.0, 'Seconds to wait for an extra adviser (extra_advisers: '
          'a person, 2 s to answer by default, or the teacher) before treating it as '
          'unavailable for that request.', 0.001, 60.0),
