@@ -165,3 +165,30 @@ def test_the_team_launcher_takes_experiments_6_and_7() -> None:
     assert team.parser().parse_args(['--exp', '6', '7']).exp == [6, 7]
     with pytest.raises(SystemExit):
         team.parser().parse_args(['--exp', '8'])
+
+
+def test_a_random_advisers_draws_are_checkpointed_for_a_rollback(tmp_path) -> None:  # noqa: ANN001
+    from preference_advice_ros.core.checkpoint import CheckpointError, CheckpointStore
+    from preference_advice_ros.core.corruption import corrupt
+    from preference_advice_ros.core.interfaces import Advice
+    from preference_advice_ros.nodes.robot_node import RandomDraws
+
+    class Honest:
+        name = 'robot_3'
+
+        def advise(self, state: int) -> Advice:
+            return Advice((0.0,) * 4, 0.0, True, (0.25,) * 4, 0.0, (0.0,) * 4)
+
+    liar = corrupt(Honest(), 'random', 11)
+    store = CheckpointStore(tmp_path, 'robot_3.random_after_', keep=2)
+    liar.advise(1)
+    store.save(RandomDraws(liar), 1)  # after run 1
+    after_one = [liar.advise(s) for s in range(3)]
+    assert after_one[0] != after_one[1]  # fresh levels at every answer
+    # Rolled back to the end of run 1 (a fresh wrapper, as a restarted node builds it).
+    again = corrupt(Honest(), 'random', 11)
+    assert store.restore(RandomDraws(again), 1)
+    assert [again.advise(s) for s in range(3)] == after_one
+    (tmp_path / 'robot_3.random_after_000002.ckpt').write_text('{"not": "a state"}')
+    with pytest.raises(CheckpointError, match='random adviser'):
+        store.restore(RandomDraws(again), 2)
