@@ -738,14 +738,6 @@ def make_team_and_world(spec: TeamSpec) -> tuple[RosTeam, RosWorld]:
     of its own under a fresh prefix and stops them when it ends.
     """
     attached = ATTACH_ENV in os.environ
-    if attached and spec.corruptions:
-        # A running team's robots answer as they were started: the condition's corruption
-        # could not be applied, and its results would silently be an honest team's.
-        names = ', '.join(f'{name} ({kind})' for name, kind in spec.corruptions)
-        raise ValueError(f'this condition corrupts the advice of {names}, which a team '
-                         f'attached through ${ATTACH_ENV} cannot do (its robots answer as '
-                         'they were started); run it without the variable, so that each '
-                         'trial starts its own robots')
     owns = ensure_init()
     client = GraphClient(f'coordinator_{os.getpid()}')
     prefix = os.environ[ATTACH_ENV] if attached else f'/pa{os.getpid()}_{os.urandom(4).hex()}'

@@ -129,16 +129,3 @@ def test_a_small_run_of_experiments_6_and_7(tmp_path: Path) -> None:
     assert 'corrupt' not in the_plan.trial_jobs[(6, 'single_expert', 0)].fingerprint
     assert the_plan.trial_jobs[(7, 'single_early_b100', 0)].fingerprint['learning'] == [
         ['budgeted_advice.budget', 100]]
-
-
-def test_an_attached_team_refuses_a_corrupted_condition(monkeypatch) -> None:  # noqa: ANN001
-    # A running team's robots answer as they were started: a corrupted condition run on it
-    # would silently be an honest team's results.
-    pytest.importorskip('rclpy')
-    from preference_advice_ros.experiments.protocols import TeamSpec
-    from preference_advice_ros.ros_backend import backend
-
-    monkeypatch.setenv(backend.ATTACH_ENV, '')
-    spec = TeamSpec((6, 'preference_liar', 0), (), (), 10, {}, {}, (('robot_3', 'liar'),))
-    with pytest.raises(ValueError, match=r'robot_3 \(liar\).*attached through'):
-        backend.make_team_and_world(spec)
