@@ -115,6 +115,12 @@ def section(facts: dict[str, str], world: dict[str, str], core: dict[str, str],
             row('bench ros', 'iteration_ratio_to_floor', ros['iteration_ratio_to_floor'],
                 f'the same (team of 4: '
                 f'{ros["ros.team4_preference_advice.iterations_per_s"]} iterations/s)', '<= 3'),
+            row('bench ros', 'cpu_bound_iteration_ratio_to_floor',
+                ros['cpu_bound_iteration_ratio_to_floor'],
+                'the lowest iteration ratio this machine allows: the CPU per '
+                f'iteration ({ros["ros.team4_preference_advice.cpu_ms_per_iteration"]} ms, '
+                f'world + 4 robots + coordinator) / {ros["cores"]} cores, against the floor',
+                ''),
         ]
     minutes = experiments['suite_minutes_estimate']
     lines += [

@@ -17,7 +17,9 @@ EXPERIMENTS = {'ratio_to_floor': '3.0', 'floor.us_per_robot_step': '9.0',
                'robot_steps_per_cpu_second': '37000'}
 ROS = {'advice_ratio_to_floor': '1.1', 'floor.p50_ms': '1.3',
        'ros.advice_round_trip.p50_ms': '1.43', 'iteration_ratio_to_floor': '8.0',
-       'ros.team4_preference_advice.iterations_per_s': '96'}
+       'ros.team4_preference_advice.iterations_per_s': '96',
+       'cpu_bound_iteration_ratio_to_floor': '5.5', 'cores': '2',
+       'ros.team4_preference_advice.cpu_ms_per_iteration': '14.3'}
 
 
 def _readme(tmp_path):
@@ -35,7 +37,8 @@ def test_the_section_between_the_markers_is_replaced(tmp_path, monkeypatch):
     text = path.read_text(encoding='utf-8')
     assert text.startswith('# t\n\nbefore\n') and text.endswith(f'{bench.END}\nafter\n')
     assert 'old numbers' not in text
-    for value in ('1.4', '20.0', '3.0', '1.1', '8.0', '19.0 minutes', '84.6 million'):
+    for value in ('1.4', '20.0', '3.0', '1.1', '8.0', '19.0 minutes', '84.6 million', '5.5',
+                  '14.3 ms'):
         assert value in text, value
     assert bench.machine()['cores'] in text
 

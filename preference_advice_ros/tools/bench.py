@@ -12,6 +12,8 @@ Prints `name: value` lines:
   iteration / floor p50), which hold across machines where milliseconds do not;
 * team iterations per second: world + 4 robot processes + this process as coordinator,
   Preference Advice, topics published, over `--runs` runs of up to `--cap` iterations;
+* the CPU all team processes use per iteration, and the lowest iteration ratio it allows on
+  this machine's cores (`cpu_bound_iteration_ratio_to_floor`);
 * messages and bytes per run (serialized CDR sizes): lockstep service calls of the
   coordinator, advice requests between robots, topic messages; and how the advice part falls
   over runs as the robots need less advice (the paper's communication-cost argument).
@@ -27,6 +29,23 @@ import statistics
 import sys
 import time
 from collections.abc import Sequence
+
+
+def _cpu_seconds(pids: Sequence[int]) -> float:
+    """CPU seconds (user + system, every thread) used so far by this process and `pids`.
+
+    Read from /proc (Linux); a process that has ended counts 0.
+    """
+    total = time.process_time()
+    ticks = os.sysconf('SC_CLK_TCK')
+    for pid in pids:
+        try:
+            with open(f'/proc/{pid}/stat', encoding='ascii') as handle:
+                fields = handle.read().rpartition(')')[2].split()
+        except OSError:
+            continue
+        total += (int(fields[11]) + int(fields[12])) / ticks  # utime, stime
+    return total
 
 
 def _percentile(values: list[float], q: float) -> float:
@@ -101,6 +120,9 @@ def _round_trip(samples: int) -> dict[str, dict[str, float]]:
     targets = {'advice': '/robot_1/request_advice', 'floor': f'{echo_ns}/request_advice'}
     graph = GraphClient('bench_round_trip')
     times: dict[str, list[float]] = {name: [] for name in targets}
+    # CPU of the client (this process) and the answering process, per call.
+    answering = {'advice': [processes[1].pid], 'floor': [processes[2].pid]}
+    cpu = {name: 0.0 for name in targets}
     try:
         missing = graph.wait_for([(RequestAdvice, t) for t in targets.values()], 60)
         if missing:
@@ -113,11 +135,13 @@ def _round_trip(samples: int) -> dict[str, dict[str, float]]:
         i = 0
         while i < samples:
             for name, service in targets.items():
+                used = _cpu_seconds(answering[name])
                 for k in range(i, min(samples, i + block)):
                     request.state = (k * 7919) % 625_000
                     start = time.perf_counter()
                     graph.call(RequestAdvice, service, request, 5.0)
                     times[name].append(time.perf_counter() - start)
+                cpu[name] += _cpu_seconds(answering[name]) - used
             i += block
     finally:
         graph.close()
@@ -125,7 +149,8 @@ def _round_trip(samples: int) -> dict[str, dict[str, float]]:
         sink.close()
     return {name: {'p50_ms': 1e3 * _percentile(values, 0.5),
                    'p99_ms': 1e3 * _percentile(values, 0.99),
-                   'mean_ms': 1e3 * statistics.fmean(values)}
+                   'mean_ms': 1e3 * statistics.fmean(values),
+                   'cpu_ms': 1e3 * cpu[name] / len(values)}
             for name, values in times.items()}
 
 
@@ -198,13 +223,16 @@ def _team(runs: int, cap: int, seed: int, count: bool
     try:
         team, world = backend.RosBackend(graph, prefix).make_team_and_world(spec)
         graph.measure = count
-        seconds = iterations = 0.0
+        seconds = iterations = cpu = 0.0
+        pids = [p.pid for p in processes]
         for run in range(runs):
             before = (graph.messages, graph.bytes, counter.messages if count else 0,
                       counter.bytes if count else 0)
+            used = _cpu_seconds(pids)
             start = time.perf_counter()
             record = loop.run_once(team, world, run, loop.run_seed(seed, run), names, True)
             seconds += time.perf_counter() - start
+            cpu += _cpu_seconds(pids) - used
             iterations += record.iterations
             if count:
                 time.sleep(0.2)  # let the last topic messages arrive before counting
@@ -227,7 +255,8 @@ def _team(runs: int, cap: int, seed: int, count: bool
 
         stop_all(processes)
         sink.close()
-    return {'iterations_per_s': iterations / seconds}, per_run
+    return {'iterations_per_s': iterations / seconds,
+            'cpu_ms_per_iteration': 1e3 * cpu / iterations}, per_run
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -272,6 +301,21 @@ def main(argv: Sequence[str] | None = None) -> int:
                   f'{team["iterations_per_s"]:.1f}')
             iteration_ms = 1e3 / team['iterations_per_s']
             print(f'iteration_ratio_to_floor: {iteration_ms / floor["p50_ms"]:.3f}')
+            # Where the iteration's time goes: CPU of every process of the team (world, four
+            # robots, this coordinator) per iteration, against the floor's CPU per call
+            # (client + server). On `cores` cores an iteration cannot take less than its CPU
+            # / cores, so cpu_bound_iteration_ratio_to_floor is the lowest
+            # iteration_ratio_to_floor this machine allows for this much work.
+            cores = len(os.sched_getaffinity(0))
+            print(f'floor.cpu_ms_per_call: {floor["cpu_ms"]:.3f}')
+            print(f'ros.advice_round_trip.cpu_ms_per_call: {trip["cpu_ms"]:.3f}')
+            print(f'ros.team4_preference_advice.cpu_ms_per_iteration: '
+                  f'{team["cpu_ms_per_iteration"]:.3f}')
+            print(f'iteration_cpu_ratio_to_floor_cpu: '
+                  f'{team["cpu_ms_per_iteration"] / floor["cpu_ms"]:.2f}')
+            print(f'cores: {cores}')
+            print(f'cpu_bound_iteration_ratio_to_floor: '
+                  f'{team["cpu_ms_per_iteration"] / cores / floor["p50_ms"]:.3f}')
             counted, per_run = _team(args.runs, args.cap, args.seed, count=True)
             print(f'ros.team4_preference_advice.iterations_per_s_while_counting: '
                   f'{counted["iterations_per_s"]:.1f}')
