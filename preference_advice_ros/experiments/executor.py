@@ -57,6 +57,15 @@ class SchedulerLost(RuntimeError):
         self.total = total
 
 
+#: Dask settings of the local cluster (see `connect`); `dask worker`s started by hand on
+#: other hosts take the same as environment variables (README, "Running on several machines").
+LOCAL_CLUSTER_CONFIG = {
+    'distributed.worker.profile.enabled': False,
+    'distributed.admin.system-monitor.interval': '5s',
+    'distributed.scheduler.work-stealing': False,
+}
+
+
 def priority(job: Job) -> tuple[int, int, int]:
     """Experts first (trials wait for them), then the longest trials first."""
     if isinstance(job, jobs.ExpertJob):
@@ -149,6 +158,7 @@ def _remote(job: Job, blobs: Sequence[bytes] | None, topic: str) -> dict[str, An
 @contextlib.contextmanager
 def connect(n_jobs: int, scheduler: str | None) -> Iterator[Any]:
     """A Dask client: on a new LocalCluster of `n_jobs` workers, or on `scheduler`."""
+    import dask
     from distributed import Client, LocalCluster
 
     # The suite says what matters in one line; Dask's own warnings about workers it
@@ -157,27 +167,32 @@ def connect(n_jobs: int, scheduler: str | None) -> Iterator[Any]:
              if n.split('.')[0] in ('distributed', 'tornado')]
     for name in ('distributed', 'tornado', *names):  # Dask's config sets some levels itself
         logging.getLogger(name).setLevel(logging.CRITICAL)
-    cluster = None
-    if scheduler is None:
-        cluster = LocalCluster(n_workers=n_jobs, threads_per_worker=1, processes=True,
-                               dashboard_address=None, memory_limit=0,
-                               silence_logs=logging.CRITICAL,
-                               preload=['preference_advice_ros.experiments.executor'])
-        client = Client(cluster, set_as_default=False)
-    else:
-        try:
-            client = Client(scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False)
-        except (OSError, TimeoutError, ValueError) as error:
-            raise SchedulerError(f'cannot reach the Dask scheduler at {scheduler} '
-                                 f'({type(error).__name__}: {error})') from None
-    try:
+    with contextlib.ExitStack() as stack:
+        cluster = None
+        if scheduler is None:
+            # Jobs are minutes of pure Python: Dask's sampling profiler (every 10 ms in each
+            # worker), its system monitor (every 0.5 s) and work stealing only take CPU from
+            # them on a small machine. Workers inherit this from their nanny's config.
+            stack.enter_context(dask.config.set(LOCAL_CLUSTER_CONFIG))
+            cluster = LocalCluster(n_workers=n_jobs, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, memory_limit=0,
+                                   silence_logs=logging.CRITICAL,
+                                   preload=['preference_advice_ros.experiments.executor'])
+            stack.callback(_quietly, cluster.close, timeout=CLOSE_TIMEOUT)
+            client = Client(cluster, set_as_default=False)
+        else:
+            try:
+                client = Client(scheduler, timeout=CONNECT_TIMEOUT, set_as_default=False)
+            except (OSError, TimeoutError, ValueError) as error:
+                raise SchedulerError(f'cannot reach the Dask scheduler at {scheduler} '
+                                     f'({type(error).__name__}: {error})') from None
+        stack.callback(_quietly, client.close, timeout=CLOSE_TIMEOUT)  # before the cluster
         yield client
-    finally:
-        with contextlib.suppress(Exception):
-            client.close(timeout=CLOSE_TIMEOUT)
-        if cluster is not None:
-            with contextlib.suppress(Exception):
-                cluster.close(timeout=CLOSE_TIMEOUT)
+
+
+def _quietly(close: Callable[..., Any], **kwargs: Any) -> None:
+    with contextlib.suppress(Exception):
+        close(**kwargs)
 
 
 def check_scheduler(address: str) -> None:

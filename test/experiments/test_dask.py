@@ -237,3 +237,20 @@ def test_a_sweep_on_a_real_cluster_writes_the_same_files_as_in_one_process(tmp_p
     for path in tables:
         assert (tmp_path / 'cluster' / path).read_bytes() == \
             (tmp_path / 'local' / path).read_bytes(), path
+
+
+def test_the_local_clusters_workers_run_without_dasks_profiler_and_stealing():
+    import dask
+    import distributed  # noqa: F401 - loads Dask's distributed config defaults
+
+    from preference_advice_ros.experiments import executor
+
+    def settings() -> tuple:
+        return tuple(dask.config.get(k) for k in executor.LOCAL_CLUSTER_CONFIG)
+
+    before = settings()
+    with executor.connect(1, None) as client:
+        (worker,) = client.run(settings).values()
+        assert worker == tuple(executor.LOCAL_CLUSTER_CONFIG.values())
+        assert client.run_on_scheduler(settings) == worker
+    assert settings() == before  # this process's own config is restored
