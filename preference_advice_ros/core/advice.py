@@ -90,6 +90,55 @@ def check_advice(advice: Advice, n: int, adviser: str) -> None:
         raise ValueError(f'adviser {adviser!r}: confidence {advice.confidence!r} not in [0, 1]')
 
 
+class Relevance(dict):  # type: ignore[type-arg]
+    """The relevance omega per adviser name (eq 22), first-seen order, counting its writes.
+
+    Preference Advice keeps a copy of its advisers' omega in the kernel's buffer between
+    decisions with the same local advisers; `writes` tells it when that copy went stale.
+    """
+
+    __slots__ = ('writes',)
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.writes = 0
+
+    def __setitem__(self, key: str, value: float) -> None:
+        self.writes += 1
+        super().__setitem__(key, value)
+
+    def __delitem__(self, key: str) -> None:
+        self.writes += 1
+        super().__delitem__(key)
+
+    def __ior__(self, other: Any) -> Relevance:  # type: ignore[override,misc]
+        self.update(other)
+        return self
+
+    def update(self, *args: Any, **kwargs: Any) -> None:  # noqa: D102
+        self.writes += 1
+        super().update(*args, **kwargs)
+
+    def pop(self, *args: Any) -> Any:  # noqa: D102
+        self.writes += 1
+        return super().pop(*args)
+
+    def popitem(self) -> tuple[str, float]:  # noqa: D102
+        self.writes += 1
+        return super().popitem()
+
+    def clear(self) -> None:  # noqa: D102
+        self.writes += 1
+        super().clear()
+
+    def setdefault(self, key: str, default: float = 0.0) -> float:  # type: ignore[override]  # noqa: D102
+        self.writes += 1
+        return super().setdefault(key, default)
+
+    def __reduce__(self) -> Any:
+        return (dict, (dict(self),))
+
+
 class _Counters:
     """Per-run counters shared by the mechanisms."""
 
@@ -179,7 +228,9 @@ class PreferenceAdvice(_Counters):
         self._pb = p.psi_bins
         self._eb = p.experience_bins
         self._n_meta_states = self._pb * 2 * self._eb
-        self.relevance: dict[str, float] = {}
+        self._relevance = Relevance()
+        self._omega_tables: tuple | None = None
+        self._omega_writes = 0
         self._capacity = 0
         self._allocate(8, np.zeros(self._n_meta_states * 3),
                        np.zeros(self._n_meta_states * 3, dtype=np.int64))
@@ -225,6 +276,17 @@ class PreferenceAdvice(_Counters):
         self._at_k, self._at_psi = at[_k.I_AT_K_ANS], at[_k.I_AT_PSI_ANS]
         self._at_log = at[_k.I_AT_LOG]
         self._tab_par: list[float] | None = None
+        self._omega_tables = None  # a new buffer holds no omega yet
+
+    @property
+    def relevance(self) -> Relevance:
+        """The relevance omega (eq 22) of every adviser polled so far, in first-seen order."""
+        return self._relevance
+
+    @relevance.setter
+    def relevance(self, values: dict[str, float]) -> None:
+        self._relevance = Relevance(values)
+        self._omega_tables = None
 
     @property
     def meta_q(self) -> np.ndarray:
@@ -312,13 +374,20 @@ class PreferenceAdvice(_Counters):
             at = self._at[_k.I_AT_TAB_PAR]
             self._fw[at:at + len(tables[1])] = tables[1]
             self._tab_par = tables[1]
-        fw, relevance = self._fw, self.relevance
-        at_omega = self._at_omega
-        fw[at_omega:at_omega + m] = [relevance.get(a.name, 0.0) for a in advisers]
+        fw, relevance = self._fw, self._relevance
+        # The buffer's omega of these advisers is the relevance's as long as the same tables
+        # (the same advisers, in order) come back and nothing else wrote the relevance: the
+        # kernel only changes the omega of the advisers it polls, and `_record` copies those.
+        if tables is not self._omega_tables or relevance.writes != self._omega_writes:
+            names = [a.name for a in advisers]
+            at_omega = self._at_omega
+            fw[at_omega:at_omega + m] = [relevance.get(name, 0.0) for name in names]
+            unique = len(set(names)) == m  # one name twice: each decision fills afresh
+            self._omega_tables = tables if unique else None
+            self._omega_writes = relevance.writes
         buffer, start = rng.window(3 * m + 3)  # type: ignore[attr-defined]
         # Every answer comes from a table: one call, which always completes.
-        _k.preference_advice(fw, self._iw, buffer, tables[0], m, state, True, start,
-                             len(buffer), m + 1, True)
+        _k.decide_with_tables(fw, self._iw, buffer, tables[0], m, state, start)
         return self._record(advisers, rng, None)
 
     def _grow(self, m: int) -> None:
@@ -330,8 +399,9 @@ class PreferenceAdvice(_Counters):
         if m > self._capacity:
             self._grow(m)
         fw, iw = self._fw, self._iw
-        relevance = self.relevance
+        relevance = self._relevance
         omega = [relevance.get(a.name, 0.0) for a in advisers]
+        self._omega_tables = None  # the buffer's omega are these advisers' now
         at_omega = self._at_omega
         window = getattr(rng, 'window', None)
         drawn: list[float] = []
@@ -376,7 +446,8 @@ class PreferenceAdvice(_Counters):
             probs = fw[self._at_p_out:self._at_p_out + self.n_actions].tolist()
         if not count_log:
             return Decision(probs), action
-        relevance = self.relevance
+        relevance = self._relevance
+        store = dict.__setitem__  # the buffer holds these values already: not a stale write
         omega = fw[self._at_omega:self._at_omega + len(advisers)].tolist()
         polled: list[str] = []
         accepted: list[str] = []
@@ -388,7 +459,7 @@ class PreferenceAdvice(_Counters):
                 unavailable.append(name)
                 continue
             polled.append(name)
-            relevance[name] = omega[entry >> 2]
+            store(relevance, name, omega[entry >> 2])
             if kind == _k.LOG_ACCEPTED:
                 accepted.append(name)
         if polled:

@@ -15,6 +15,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from preference_advice_ros.core.advice import (
     AdviceExchange,
     Decision,
@@ -29,7 +31,7 @@ from preference_advice_ros.core.checkpoint import (
     write_checkpoint,
 )
 from preference_advice_ros.core.interfaces import Advice, Adviser, ExchangeStats
-from preference_advice_ros.core.kernels import table_addresses
+from preference_advice_ros.core.kernels import learn_step, own_action, table_addresses
 from preference_advice_ros.core.learner import TabularLearner
 from preference_advice_ros.core.mechanisms import make_mechanism
 from preference_advice_ros.core.params import (
@@ -118,9 +120,16 @@ class RobotAgent:
         self._va = self.learner._va
         self._tva = self.learner._tva  # v_t(s) of the temperature and eq 17 (visit_count)
         self._sarsa = self.learner.params.method == 'sarsa'
+        self._kernel_row = self.learner.kernel_row
+        self._kernel_floats = self.learner.kernel_floats
+        self._learn_step = learn_step
         self._needs_stats = self.mechanism.needs_stats
         # Preference Advice with advisers in this process reads their tables in the kernel.
         self._local = type(self.mechanism) is PreferenceAdvice  # a subclass may override decide
+        # Without advice the policy and the draw are one compiled call.
+        self._plain = type(self.mechanism) is NoAdvice
+        self._policy_floats = self.learner.policy_floats
+        self._probs = np.empty(self._n)
         self._tables_of: tuple[tuple[Adviser, ...], tuple] = ((), ())
         self._reset_run()
 
@@ -157,8 +166,12 @@ class RobotAgent:
         Raises:
             ValueError: On an out-of-range state, a missing or non-finite reward.
         """
-        self._check_state(state)
-        self._fold_chosen_q()
+        if not 0 <= state < self._n_states:
+            raise ValueError(f'{self.name}: state {state!r} is outside 0..{self._n_states - 1}')
+        chosen = self._chosen_q
+        if chosen is not None:
+            self.exchange.record(chosen)
+            self._chosen_q = None
         pending = self._pending
         if pending is not None:
             if reward is None:
@@ -169,19 +182,20 @@ class RobotAgent:
             self._pending = None
             if not self.frozen:
                 s, a = pending
+                if not self._sarsa:  # the update and the visit count in one compiled call
+                    self._learn_step(self._kernel_row, self._kernel_floats, s, a, reward,
+                                     state, terminal, not terminal)
+                    return
                 learner = self.learner
-                if not self._sarsa:
-                    learner.update(s, a, reward, state, terminal)
+                deferred = self._deferred
+                if deferred is not None:  # its a_next is the pending action
+                    learner.update(deferred[0], deferred[1], deferred[2], deferred[3], False,
+                                   a)
+                    self._deferred = None
+                if terminal:
+                    learner.update(s, a, reward, None, True)
                 else:
-                    deferred = self._deferred
-                    if deferred is not None:  # its a_next is the pending action
-                        learner.update(deferred[0], deferred[1], deferred[2], deferred[3],
-                                       False, a)
-                        self._deferred = None
-                    if terminal:
-                        learner.update(s, a, reward, None, True)
-                    else:
-                        self._deferred = (s, a, reward, state)
+                    self._deferred = (s, a, reward, state)
         elif reward is not None and reward - reward != 0.0:
             raise ValueError(f'{self.name}: reward must be finite, got {reward!r}')
         if not terminal and not self.frozen:
@@ -212,7 +226,12 @@ class RobotAgent:
             advisers = [x for x in advisers if x is not self]
         rng = self.rng
         tables = self._local and self._tables(advisers)
-        if tables:
+        if self._plain:  # NoAdvice.decide would return p_o(s) as it is
+            out = self._probs
+            action = own_action(self._kernel_row, self._policy_floats, state, rng.random(), out)
+            decision = Decision(out.tolist())
+            row = None
+        elif tables:
             decision, action = self.mechanism.decide_local(  # type: ignore[union-attr]
                 state, tables, advisers, rng)
             row = None

@@ -4,8 +4,8 @@ Each equation of sections 3 and 4 is one small compiled function below, named wi
 equation number; preference.py validates inputs and calls these, the learner calls them for
 its policy and its advice, and `preference_advice` (Algorithm 1) calls them for every
 decision of Preference Advice. Nothing else computes these quantities. The learning update
-(eqs 4 and 5) is learner.py's own: a compiled call per update costs more than its arithmetic
-(`bench core`), and the lockstep loop updates one robot at a time.
+(eqs 4 and 5) is `td_update`, and `learn_step` is a robot's whole learn phase around it (the
+update and the visit count of the state reached) in one call.
 
 Bit for bit: numba compiles without fast-math, so every operation is the IEEE double
 operation written here, in the order written (sums run left to right from the first term,
@@ -254,6 +254,19 @@ def answer(q: np.ndarray, tv: np.ndarray, s: int, p_min: float, modified: bool, 
 
 
 @njit(cache=True)
+def own_action(lt: np.ndarray, pp: np.ndarray, s: int, u: float, out: np.ndarray) -> int:
+    """A learner's p(s, .) into out (`policy`, tables as `learner_row`) and the action u picks.
+
+    pp: the policy's parameters (p_min, modified, fill).
+    """
+    states = lt[L_STATES]
+    q = carray(_float32_at(lt[L_Q]), (states * lt[L_N],))
+    tv = carray(_uint32_at(lt[L_UPDATES] if lt[L_UPDATES] != 0 else lt[L_VISITS]), (states,))
+    _policy(q, tv, s, pp[0], pp[1] != 0.0, pp[2], out, np.empty(out.shape[0]))
+    return sample(out, u)
+
+
+@njit(cache=True)
 def sample(p: np.ndarray, u: float) -> int:
     """The action whose cumulative probability first exceeds u (the last one otherwise)."""
     total = 0.0
@@ -262,6 +275,94 @@ def sample(p: np.ndarray, u: float) -> int:
         if u < total:
             return a
     return p.shape[0] - 1
+
+
+# --- the learning update (eqs 4 and 5) ------------------------------------------------------
+
+# A learner's tables reach the kernels as one int64 row (`learner_row`): the addresses of Q
+# (float32 [S * n]), of the visit counts v_t(s) and, when they exist, of the per (s, a) and per
+# state update counts (uint32; 0 = none), then S, n and the rule's flags.
+(L_Q, L_VISITS, L_SA, L_UPDATES, L_STATES, L_N, L_SARSA, L_EARLIER, L_COLUMNS) = range(9)
+MAX_COUNT = 4294967295
+# A learner's float row (`learner_floats`): gamma, alpha's exponent, then alpha for v = 0, 1,
+# ... (precomputed: a power costs more than a lookup).
+(P_GAMMA, P_EXPONENT, P_ALPHA) = range(3)
+
+_uint32_np = np.uint32
+
+
+@njit(cache=True)
+def td_update(lt: np.ndarray, par: np.ndarray, s: int, a: int, r: float, s_next: int,
+              a_next: int) -> float:
+    """Eq 4 (Q-learning) or eq 5 (SARSA(0), lt[L_SARSA]) for Q(s, a); returns the new value.
+
+    s_next < 0: terminal (the target is r alone). alpha = 1 / (1 + v)^sigma with v = v_t(s)
+    counted so far; with per (s, a) counts (lt[L_SA]) v = the updates of (s, a), this one
+    included, or with lt[L_EARLIER] ('rcisl') the earlier ones and exponent 1. Counts
+    saturate at 2^32 - 1. Arithmetic in double, Q stored as float32.
+    """
+    n = lt[L_N]
+    q = carray(_float32_at(lt[L_Q]), (lt[L_STATES] * n,))
+    if s_next < 0:
+        target = r
+    else:
+        j = s_next * n
+        if lt[L_SARSA] != 0:
+            target = r + par[P_GAMMA] * np.float64(q[j + a_next])
+        else:
+            hi = np.float64(q[j])
+            for b in range(1, n):  # Python's max: the first of equal values
+                x = np.float64(q[j + b])
+                if x > hi:
+                    hi = x
+            target = r + par[P_GAMMA] * hi
+    i = s * n + a
+    alpha = learning_rate(lt, par, s, a, True)
+    old = np.float64(q[i])
+    q[i] = old + alpha * (target - old)
+    return np.float64(q[i])
+
+
+@njit(cache=True)
+def learning_rate(lt: np.ndarray, par: np.ndarray, s: int, a: int, count: bool) -> float:
+    """The learning rate of the update of (s, a) (`td_update`); count: count this update."""
+    n = lt[L_N]
+    if lt[L_SA] == 0:
+        v = np.int64(carray(_uint32_at(lt[L_VISITS]), (lt[L_STATES],))[s])
+    else:  # updates of (s, a): RCISL's exp_table(s, a) counts the earlier ones
+        i = s * n + a
+        sa = carray(_uint32_at(lt[L_SA]), (lt[L_STATES] * n,))
+        v = np.int64(sa[i])
+        if v < MAX_COUNT:
+            if count:
+                sa[i] = _uint32_np(v + 1)
+            if lt[L_EARLIER] == 0:
+                v += 1
+    if count and lt[L_UPDATES] != 0:
+        ua = carray(_uint32_at(lt[L_UPDATES]), (lt[L_STATES],))
+        u = np.int64(ua[s])
+        if u < MAX_COUNT:
+            ua[s] = _uint32_np(u + 1)
+    if v < par.shape[0] - P_ALPHA:
+        return par[P_ALPHA + v]
+    return (1.0 + np.float64(v)) ** -par[P_EXPONENT]
+
+
+@njit(cache=True)
+def learn_step(lt: np.ndarray, par: np.ndarray, s: int, a: int, r: float, state: int,
+               terminal: bool, count: bool) -> None:
+    """A robot's learn phase: `td_update` of (s, a) when s >= 0, then v_t(state) += 1 if count.
+
+    The update bootstraps from `state` unless terminal (Q-learning only: SARSA(0) waits for
+    the next action and calls `td_update` itself).
+    """
+    if s >= 0:
+        td_update(lt, par, s, a, r, -1 if terminal else state, -1)
+    if count:
+        visits = carray(_uint32_at(lt[L_VISITS]), (lt[L_STATES],))
+        v = np.int64(visits[state])
+        if v < MAX_COUNT:
+            visits[state] = _uint32_np(v + 1)
 
 
 # --- Algorithm 1 ----------------------------------------------------------------------------
@@ -578,6 +679,17 @@ def preference_advice(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tabs: np
         _log(iw, slot, LOG_POLLED)
     iw[I_CHANGED] = 1
     return _finish(fw, iw, rbuf, p_cur, k_cur, p_out, undo)
+
+
+@njit(cache=True)
+def decide_with_tables(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tabs: np.ndarray,
+                       m: int, state: int, r_start: int) -> int:
+    """`preference_advice` for an advisee and m advisers that all have tables (one call).
+
+    The numbers from rbuf[r_start] on must cover the decision (3 m + 3 do).
+    """
+    return preference_advice(fw, iw, rbuf, tabs, m, state, True, r_start, rbuf.shape[0], m + 1,
+                             True)
 
 
 @njit(cache=True)

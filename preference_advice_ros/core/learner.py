@@ -4,10 +4,9 @@ Updates follow eq 4 (Q-learning) or eq 5 (SARSA(0)); exploration eqs 6 and 16 wi
 floor of section 4.
 
 Storage: Q is float32 [n_states, n_actions] and the visit counts v_t(s) uint32 [n_states],
-12.5 MB at 625,000 x 4. The bytes live in `array.array`s so that the update (eq 4, Python:
-one compiled call per update costs more than the arithmetic, measured by `bench core`) reads
-and writes single values as plain Python floats; `q` and `visits` are numpy views of the same
-memory, which the compiled policy (core/kernels.py) and checkpoints read.
+12.5 MB at 625,000 x 4. The bytes live in `array.array`s, which Python code reads single values
+from as plain Python floats; `q` and `visits` are numpy views of the same memory, which the
+compiled update and policy (core/kernels.py) and checkpoints read.
 """
 
 from __future__ import annotations
@@ -31,7 +30,7 @@ from preference_advice_ros.core.params import LearnerParams
 
 KIND = 'tabular_learner'
 _MAX_VISITS = 2**32 - 1
-# Learning rates for small visit counts, precomputed (pow costs more than a list lookup).
+# Learning rates precomputed for counts below this (`kernels.learning_rate`).
 _ALPHA_CACHE = 4096
 
 
@@ -109,10 +108,10 @@ class TabularLearner:
         self._earlier = self.params.alpha_visits == 'rcisl'
         exponent = 1.0 if self._earlier else self._sigma
         self._exponent = exponent
-        self._alpha = [(1.0 + v) ** -exponent for v in range(_ALPHA_CACHE)]
         #: (p_min, modified temperature, untried fill): the policy's parameters (kernels).
         self.policy_params = [self._p_min, float(self.params.temperature == 'modified'),
                               float(self.params.untried_fill)]
+        self.policy_floats = np.array(self.policy_params)  # the same, for `kernels.own_action`
         self._modified = self.params.temperature == 'modified'
         self._fill = float(self.params.untried_fill)
         self._flat_q = self.q.reshape(-1)
@@ -132,6 +131,18 @@ class TabularLearner:
         #: The count the temperature, eq 17 and the meta state read as v_t(s).
         self._tva = self._ua if self._ua is not None else self._va
         self.temperature_visits = self.updates if self.updates is not None else self.visits
+        #: The compiled update's tables and parameters (`kernels.td_update`).
+        self.kernel_row = np.zeros(kernels.L_COLUMNS, dtype=np.int64)
+        row = self.kernel_row
+        row[kernels.L_Q] = self.q.ctypes.data
+        row[kernels.L_VISITS] = self.visits.ctypes.data
+        row[kernels.L_SA] = self.sa_visits.ctypes.data if self.sa_visits is not None else 0
+        row[kernels.L_UPDATES] = self.updates.ctypes.data if self.updates is not None else 0
+        row[kernels.L_STATES], row[kernels.L_N] = self.n_states, self.n_actions
+        row[kernels.L_SARSA], row[kernels.L_EARLIER] = self._sarsa, self._earlier
+        # alpha for small counts, precomputed (a power costs more than a lookup).
+        self.kernel_floats = np.array([self._gamma, exponent,
+                                       *((1.0 + v) ** -exponent for v in range(_ALPHA_CACHE))])
 
     # --- reading -----------------------------------------------------------------------
 
@@ -173,13 +184,9 @@ class TabularLearner:
         of (s, a) so far plus this one; with 'rcisl' 1 / (1 + n), n = the updates so far.
         """
         self._check_state(s)
-        if self._sa is not None:
-            v = self._sa[s * self.n_actions + a]
-            if not self._earlier:
-                v = min(v + 1, _MAX_VISITS)
-        else:
-            v = self._va[s]
-        return self._alpha[v] if v < _ALPHA_CACHE else (1.0 + v) ** -self._exponent
+        if not 0 <= a < self.n_actions:
+            raise ValueError(f'action: {a!r} is outside 0..{self.n_actions - 1}')
+        return kernels.learning_rate(self.kernel_row, self.kernel_floats, s, a, False)
 
     def sample_action(self, s: int) -> int:
         """Draw an action from p(s, .) with the learner's own generator."""
@@ -222,38 +229,15 @@ class TabularLearner:
             raise ValueError(f'action: {a!r} is outside 0..{n - 1}')
         if r - r != 0.0:  # NaN or +-inf
             raise ValueError(f'reward: must be finite, got {r!r}')
-        if terminal:
-            target = r
-        else:
+        if not terminal:
             if s_next is None:
                 raise ValueError('s_next: required unless terminal')
             self._check_state(s_next, 's_next')
-            j = s_next * n
-            if self._sarsa:
-                if a_next is None or not 0 <= a_next < n:
-                    raise ValueError(f'a_next: SARSA(0) needs the next action, got {a_next!r}')
-                target = r + self._gamma * self._qa[j + a_next]
-            else:
-                target = r + self._gamma * max(self._qa[j:j + n].tolist())
-        i = s * n + a
-        sa = self._sa
-        if sa is None:
-            v = self._va[s]
-        else:  # updates of (s, a): RCISL's exp_table(s, a) counts the earlier ones
-            v = sa[i]
-            if v < _MAX_VISITS:
-                sa[i] = v + 1
-                if not self._earlier:
-                    v += 1
-        ua = self._ua
-        if ua is not None:
-            u = ua[s]
-            if u < _MAX_VISITS:
-                ua[s] = u + 1
-        alpha = self._alpha[v] if v < _ALPHA_CACHE else (1.0 + v) ** -self._exponent
-        qa = self._qa
-        qa[i] = qa[i] + alpha * (target - qa[i])
-        return qa[i]
+            if self._sarsa and (a_next is None or not 0 <= a_next < n):
+                raise ValueError(f'a_next: SARSA(0) needs the next action, got {a_next!r}')
+        return kernels.td_update(self.kernel_row, self.kernel_floats, s, a, r,
+                                 -1 if terminal else s_next,  # type: ignore[arg-type]
+                                 -1 if a_next is None else a_next)
 
     def count_visit(self, s: int) -> int:
         """Count a visit of state `s` (v_t(s) += 1, saturating) and return the new count."""
