@@ -15,7 +15,7 @@ mechanism also keeps per-run counters (`requested_steps`, `accepted_steps`, `pol
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any, Protocol
 
 import numpy as np
@@ -93,21 +93,60 @@ def check_advice(advice: Advice, n: int, adviser: str) -> None:
 class Relevance(dict):  # type: ignore[type-arg]
     """The relevance omega per adviser name (eq 22), first-seen order, counting its writes.
 
-    Preference Advice keeps a copy of its advisers' omega in the kernel's buffer between
-    decisions with the same local advisers; `writes` tells it when that copy went stale.
+    Preference Advice keeps its local advisers' omega in the kernel's buffer between
+    decisions: `writes` tells it when its copy went stale, and `sync` (the mechanism's) copies
+    the buffer's newer values in before anything reads or writes this dict.
     """
 
-    __slots__ = ('writes',)
+    __slots__ = ('sync', 'writes')
 
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
+    def __init__(self, *args: Any, sync: Callable[[], None] | None = None,
+                 **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.writes = 0
+        self.sync = sync if sync is not None else _nothing
+
+    def __getitem__(self, key: str) -> float:
+        self.sync()
+        return super().__getitem__(key)
+
+    def get(self, key: str, default: Any = None) -> Any:  # noqa: D102
+        self.sync()
+        return super().get(key, default)
+
+    def items(self) -> Any:  # noqa: D102
+        self.sync()
+        return super().items()
+
+    def values(self) -> Any:  # noqa: D102
+        self.sync()
+        return super().values()
+
+    def __iter__(self) -> Iterator[str]:  # also makes dict(relevance) read through here
+        self.sync()
+        return super().__iter__()
+
+    def copy(self) -> dict[str, float]:  # noqa: D102
+        self.sync()
+        return dict(super().items())
+
+    def __eq__(self, other: object) -> bool:
+        self.sync()
+        return super().__eq__(other)
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        self.sync()
+        return super().__repr__()
 
     def __setitem__(self, key: str, value: float) -> None:
+        self.sync()
         self.writes += 1
         super().__setitem__(key, value)
 
     def __delitem__(self, key: str) -> None:
+        self.sync()
         self.writes += 1
         super().__delitem__(key)
 
@@ -116,14 +155,17 @@ class Relevance(dict):  # type: ignore[type-arg]
         return self
 
     def update(self, *args: Any, **kwargs: Any) -> None:  # noqa: D102
+        self.sync()
         self.writes += 1
         super().update(*args, **kwargs)
 
     def pop(self, *args: Any) -> Any:  # noqa: D102
+        self.sync()
         self.writes += 1
         return super().pop(*args)
 
     def popitem(self) -> tuple[str, float]:  # noqa: D102
+        self.sync()
         self.writes += 1
         return super().popitem()
 
@@ -132,11 +174,16 @@ class Relevance(dict):  # type: ignore[type-arg]
         super().clear()
 
     def setdefault(self, key: str, default: float = 0.0) -> float:  # type: ignore[override]  # noqa: D102
+        self.sync()
         self.writes += 1
         return super().setdefault(key, default)
 
     def __reduce__(self) -> Any:
-        return (dict, (dict(self),))
+        return (dict, (self.copy(),))
+
+
+def _nothing() -> None:
+    """No buffer to copy from."""
 
 
 class _Counters:
@@ -197,6 +244,18 @@ class NoAdvice(_Counters):
         self._set_counters(meta['counters'])
 
 
+def _in_buffer(slot: int, doc: str) -> property:
+    """A per-run counter kept in the kernel's int buffer (the kernel counts)."""
+
+    def get(self: PreferenceAdvice) -> int:
+        return int(self._iw[slot])
+
+    def put(self: PreferenceAdvice, value: int) -> None:
+        self._iw[slot] = value
+
+    return property(get, put, doc=doc)
+
+
 class PreferenceAdvice(_Counters):
     """The Preference Advice mechanism (paper section 3, Algorithm 1).
 
@@ -228,14 +287,24 @@ class PreferenceAdvice(_Counters):
         self._pb = p.psi_bins
         self._eb = p.experience_bins
         self._n_meta_states = self._pb * 2 * self._eb
-        self._relevance = Relevance()
+        self._relevance = Relevance(sync=self._sync)
         self._omega_tables: tuple | None = None
         self._omega_writes = 0
+        self._omega_names: list[str] = []
+        self._omega_unknown = 0  # of those names, how many the relevance does not hold yet
+        self._omega_newer = False  # the buffer holds omega newer than the relevance's
+        self._decisions = 0  # decisions so far: the last one's buffers are its record
+        self._local_advisers: Sequence[Adviser] = ()
         self._capacity = 0
         self._allocate(8, np.zeros(self._n_meta_states * 3),
                        np.zeros(self._n_meta_states * 3, dtype=np.int64))
         self._no_tables = (np.zeros(0, dtype=np.int64), [])
         self.begin_run()
+
+    requested_steps = _in_buffer(_k.I_REQUESTED_STEPS, 'Steps at which advisers were polled.')
+    accepted_steps = _in_buffer(_k.I_ACCEPTED_STEPS, 'Steps at which advice was accepted.')
+    polls = _in_buffer(_k.I_POLLS, 'Advisers polled in the run.')
+    accepts = _in_buffer(_k.I_ACCEPTS, 'Advice accepted in the run.')
 
     def _allocate(self, capacity: int, meta_q: np.ndarray, meta_n: np.ndarray) -> None:
         """Lay out the kernel's two buffers for up to `capacity` advisers."""
@@ -252,9 +321,12 @@ class PreferenceAdvice(_Counters):
         i = _k.I_HEADER
         for slot, length in ((_k.I_AT_META_N, size), (_k.I_AT_ANS, m), (_k.I_AT_LOG, m),
                              (_k.I_AT_UNDO, m + 1), (_k.I_AT_TRACE, 3 * (m + 1)),
-                             (_k.I_AT_ORDER, m)):
+                             (_k.I_AT_ORDER, m), (_k.I_AT_POLLED, m)):
             at[slot], i = i, i + length
         fw, iw = np.zeros(f), np.zeros(i, dtype=np.int64)
+        if self._capacity:  # growing: the run's counters carry over
+            iw[_k.I_REQUESTED_STEPS:_k.I_ACCEPTS + 1] = self._iw[
+                _k.I_REQUESTED_STEPS:_k.I_ACCEPTS + 1]
         for slot, offset in at.items():
             iw[slot] = offset
         fw[_k.F_EPSILON], fw[_k.F_GAMMA] = p.epsilon, p.gamma_a
@@ -274,19 +346,32 @@ class PreferenceAdvice(_Counters):
         self._at_p, self._at_p_out = at[_k.I_AT_P], at[_k.I_AT_P_OUT]
         self._at_omega, self._at_ans = at[_k.I_AT_OMEGA], at[_k.I_AT_ANS]
         self._at_k, self._at_psi = at[_k.I_AT_K_ANS], at[_k.I_AT_PSI_ANS]
-        self._at_log = at[_k.I_AT_LOG]
+        self._at_log, self._at_polled = at[_k.I_AT_LOG], at[_k.I_AT_POLLED]
         self._tab_par: list[float] | None = None
         self._omega_tables = None  # a new buffer holds no omega yet
 
     @property
     def relevance(self) -> Relevance:
         """The relevance omega (eq 22) of every adviser polled so far, in first-seen order."""
+        self._sync()
         return self._relevance
 
     @relevance.setter
     def relevance(self, values: dict[str, float]) -> None:
-        self._relevance = Relevance(values)
+        self._relevance = Relevance(values, sync=self._sync)
         self._omega_tables = None
+        self._omega_newer = False
+
+    def _sync(self) -> None:
+        """Copy the omega the kernel changed since the last copy into the relevance."""
+        if self._omega_newer:
+            self._omega_newer = False
+            relevance, store = self._relevance, dict.__setitem__  # not an outside write
+            names = self._omega_names
+            omega = self._fw[self._at_omega:self._at_omega + len(names)].tolist()
+            for name, value in zip(names, omega, strict=True):
+                if dict.__contains__(relevance, name):  # the others were never polled
+                    store(relevance, name, value)
 
     @property
     def meta_q(self) -> np.ndarray:
@@ -367,6 +452,16 @@ class PreferenceAdvice(_Counters):
         Returns:
             The decision and the sampled action.
         """
+        action = self.act_local(state, tables, advisers, rng)
+        return self._decision(advisers, None), action
+
+    def act_local(self, state: int, tables: tuple[np.ndarray, list[float]],
+                  advisers: Sequence[Adviser], rng: RandomSource) -> int:
+        """`decide_local` that returns the action only (`local_decision` builds the record).
+
+        The lockstep loop's fast path: the counters and the relevance are kept as
+        `decide_local` keeps them; the Decision is only built if someone asks for it.
+        """
         m = len(advisers)
         if tables[1] is not self._tab_par:  # new tables: their policies' parameters
             if m > self._capacity:
@@ -375,22 +470,53 @@ class PreferenceAdvice(_Counters):
             self._fw[at:at + len(tables[1])] = tables[1]
             self._tab_par = tables[1]
         fw, relevance = self._fw, self._relevance
-        # The buffer's omega of these advisers is the relevance's as long as the same tables
-        # (the same advisers, in order) come back and nothing else wrote the relevance: the
-        # kernel only changes the omega of the advisers it polls, and `_record` copies those.
+        # The buffer's omega of these advisers stands for the relevance's as long as the same
+        # tables (the same advisers, in order) come back and nothing else wrote the
+        # relevance: the kernel only changes the omega of the advisers it polls, `_sync`
+        # copies them when the relevance is read, and a new adviser joins it at once.
         if tables is not self._omega_tables or relevance.writes != self._omega_writes:
-            names = [a.name for a in advisers]
+            self._sync()  # the omega of the advisers before
+            names = self._omega_names = [a.name for a in advisers]
             at_omega = self._at_omega
-            fw[at_omega:at_omega + m] = [relevance.get(name, 0.0) for name in names]
-            unique = len(set(names)) == m  # one name twice: each decision fills afresh
+            get = dict.get
+            fw[at_omega:at_omega + m] = [get(relevance, name, 0.0) for name in names]
+            unique = len(set(names)) == m  # one name twice: each decision stores its omega
             self._omega_tables = tables if unique else None
             self._omega_writes = relevance.writes
+            self._omega_unknown = sum(not dict.__contains__(relevance, x) for x in names)
         buffer, start = rng.window(3 * m + 3)  # type: ignore[attr-defined]
         # Every answer comes from a table: one call, which always completes.
-        _k.decide_with_tables(fw, self._iw, buffer, tables[0], m, state, start)
-        return self._record(advisers, rng, None)
+        result = _k.decide_with_tables(fw, self._iw, buffer, tables[0], m, state, start)
+        rng.advance((result >> 16) & 0xFFFF)  # type: ignore[attr-defined]
+        polled = (result >> 32) & 0xFFFF
+        if polled:
+            if self._omega_tables is None:
+                self._store_polled(polled, self._omega_names, False)
+            else:
+                self._omega_newer = True
+                if self._omega_unknown:
+                    self._store_polled(polled, self._omega_names, True)
+        self._decisions += 1
+        self._local_advisers = advisers
+        return (result & 0xFFFF) - 1
+
+    def local_decision(self, serial: int) -> Decision:
+        """The Decision of the `act_local` after which `decisions` was `serial`.
+
+        Raises:
+            RuntimeError: If a later decision has overwritten its record.
+        """
+        if serial != self._decisions:
+            raise RuntimeError('the decision asked for was overwritten by a later one')
+        return self._decision(self._local_advisers, None)
+
+    @property
+    def decisions(self) -> int:
+        """How many decisions this mechanism has made (the serial of the last one)."""
+        return self._decisions
 
     def _grow(self, m: int) -> None:
+        self._sync()  # the buffer's omega go with it
         self._allocate(max(m, 2 * self._capacity), self.meta_q.copy(), self.meta_n.copy())
 
     def _run(self, state: int, advisers: Sequence[Adviser], rng: RandomSource,
@@ -399,8 +525,9 @@ class PreferenceAdvice(_Counters):
         if m > self._capacity:
             self._grow(m)
         fw, iw = self._fw, self._iw
+        self._sync()
         relevance = self._relevance
-        omega = [relevance.get(a.name, 0.0) for a in advisers]
+        omega = [dict.get(relevance, a.name, 0.0) for a in advisers]
         self._omega_tables = None  # the buffer's omega are these advisers' now
         at_omega = self._at_omega
         window = getattr(rng, 'window', None)
@@ -438,17 +565,40 @@ class PreferenceAdvice(_Counters):
     def _record(self, advisers: Sequence[Adviser], stream: RandomSource | None,
                 probs: Sequence[float] | None) -> tuple[Decision, int]:
         """The kernel's outcome as a Decision (and the sampled action); counts and omega."""
-        fw, iw = self._fw, self._iw
-        used, action, count_log, changed = iw[_k.I_USED:_k.I_CHANGED + 1].tolist()
+        self._decisions += 1
+        iw = self._iw
+        used, action, polled = int(iw[_k.I_USED]), int(iw[_k.I_ACTION]), int(iw[_k.I_N_POLLED])
         if stream is not None:
             stream.advance(used)  # type: ignore[attr-defined]
-        if changed or probs is None:
-            probs = fw[self._at_p_out:self._at_p_out + self.n_actions].tolist()
-        if not count_log:
-            return Decision(probs), action
+        if polled:
+            self._store_polled(polled, [a.name for a in advisers], False)
+        return self._decision(advisers, probs), action
+
+    def _store_polled(self, polled: int, names: Sequence[str], new_only: bool) -> None:
+        """Copy the polled advisers' omega (the new ones' only if new_only) to the relevance.
+
+        In polling order, so that a new adviser joins the relevance where it was first seen.
+        """
         relevance = self._relevance
         store = dict.__setitem__  # the buffer holds these values already: not a stale write
-        omega = fw[self._at_omega:self._at_omega + len(advisers)].tolist()
+        omega = self._fw[self._at_omega:self._at_omega + len(names)].tolist()
+        at = self._at_polled
+        for j in self._iw[at:at + polled].tolist():
+            name = names[j]
+            if not new_only or not dict.__contains__(relevance, name):
+                store(relevance, name, omega[j])
+                if new_only:
+                    self._omega_unknown -= 1
+
+    def _decision(self, advisers: Sequence[Adviser], probs: Sequence[float] | None
+                  ) -> Decision:
+        """The last decision's record, from the kernel's buffers (probs: p_o, if unchanged)."""
+        fw, iw = self._fw, self._iw
+        count_log = int(iw[_k.I_N_LOG])
+        if iw[_k.I_CHANGED] or probs is None:
+            probs = fw[self._at_p_out:self._at_p_out + self.n_actions].tolist()
+        if not count_log:
+            return Decision(probs)
         polled: list[str] = []
         accepted: list[str] = []
         unavailable: list[str] = []
@@ -459,17 +609,10 @@ class PreferenceAdvice(_Counters):
                 unavailable.append(name)
                 continue
             polled.append(name)
-            store(relevance, name, omega[entry >> 2])
             if kind == _k.LOG_ACCEPTED:
                 accepted.append(name)
-        if polled:
-            self.requested_steps += 1
-            self.polls += len(polled)
-            if accepted:
-                self.accepted_steps += 1
-                self.accepts += len(accepted)
-        return (Decision(probs, bool(polled), len(accepted), tuple(polled), tuple(accepted),
-                         tuple(unavailable)), action)
+        return Decision(probs, bool(polled), len(accepted), tuple(polled), tuple(accepted),
+                        tuple(unavailable))
 
     # --- persistence -------------------------------------------------------------------
 

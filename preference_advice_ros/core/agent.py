@@ -113,7 +113,8 @@ class RobotAgent:
         self.rng = RandomStream(seed)
         self.frozen = False
         self.runs = 0
-        self.last_decision: Decision | None = None
+        self._decision: Decision | None = None
+        self._decision_serial = 0  # > 0: the mechanism's record of its decision with it
         self._n = self.learner.n_actions
         self._n_states = self.learner.n_states
         self._qa = self.learner._qa  # the learner's buffers, read directly on the hot path
@@ -232,9 +233,15 @@ class RobotAgent:
             decision = Decision(out.tolist())
             row = None
         elif tables:
-            decision, action = self.mechanism.decide_local(  # type: ignore[union-attr]
-                state, tables, advisers, rng)
-            row = None
+            mechanism = self.mechanism
+            action = mechanism.act_local(state, tables, advisers, rng)  # type: ignore[union-attr]
+            # Preference Advice sends no Q values; the record is built if asked for.
+            self._chosen_q = self._qa[state * n + action]
+            self.steps += 1
+            self._pending = (state, action)
+            self._decision = None
+            self._decision_serial = mechanism.decisions  # type: ignore[union-attr]
+            return action
         else:
             learner = self.learner
             i = state * n
@@ -266,8 +273,23 @@ class RobotAgent:
             raise ValueError(f'{self.name}: adviser {decision.accepted_by} sent no Q values; '
                              "Advice Exchange with q_ep_source 'adviser' needs them")
         self._pending = (state, action)
-        self.last_decision = decision
+        self._decision = decision
+        self._decision_serial = 0
         return action
+
+    @property
+    def last_decision(self) -> Decision | None:
+        """What the mechanism did at the last act (None before the run's first)."""
+        if self._decision_serial:
+            self._decision = self.mechanism.local_decision(  # type: ignore[union-attr]
+                self._decision_serial)
+            self._decision_serial = 0
+        return self._decision
+
+    @last_decision.setter
+    def last_decision(self, decision: Decision | None) -> None:
+        self._decision = decision
+        self._decision_serial = 0
 
     def _tables(self, advisers: Sequence[Adviser]) -> tuple | None:
         """The kernel's tables of this agent and of `advisers`, when all are local agents."""

@@ -420,7 +420,9 @@ def table_addresses(q_tables: tuple, visit_tables: tuple) -> np.ndarray:
  I_STATUS, I_USED, I_ACTION, I_N_LOG, I_CHANGED,
  I_AT_P, I_AT_P_OUT, I_AT_K_ANS, I_AT_PSI_ANS, I_AT_OMEGA, I_AT_TAB_PAR, I_AT_META_Q,
  I_AT_ANS, I_AT_LOG, I_AT_META_N, I_AT_UNDO, I_AT_UNDO_F, I_TABLES, I_R_SHORT,
- I_AT_TRACE, I_AT_TRACE_R, I_N_UPDATES, I_AT_SCRATCH, I_AT_ORDER, I_HEADER) = range(40)
+ I_AT_TRACE, I_AT_TRACE_R, I_N_UPDATES, I_AT_SCRATCH, I_AT_ORDER, I_N_POLLED, I_N_ACCEPTED,
+ I_AT_POLLED, I_REQUESTED_STEPS, I_ACCEPTED_STEPS, I_POLLS, I_ACCEPTS, I_HEADER) = range(47)
+# I_REQUESTED_STEPS ... I_ACCEPTS: the mechanism's per-run counters, counted by `_finish`.
 SCRATCH_VECTORS = 8
 """Vectors of n doubles in fw's scratch block (then 2 m doubles: keys, draws)."""
 # Advice status per adviser slot (iw[I_AT_ANS + j]).
@@ -688,8 +690,14 @@ def decide_with_tables(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tabs: n
 
     The numbers from rbuf[r_start] on must cover the decision (3 m + 3 do).
     """
-    return preference_advice(fw, iw, rbuf, tabs, m, state, True, r_start, rbuf.shape[0], m + 1,
-                             True)
+    preference_advice(fw, iw, rbuf, tabs, m, state, True, r_start, rbuf.shape[0], m + 1, True)
+    return outcome(iw)
+
+
+@njit(cache=True)
+def outcome(iw: np.ndarray) -> int:
+    """A finished decision's action + 1, numbers used and advisers polled, 16 bits each."""
+    return (iw[I_ACTION] + 1) | (iw[I_USED] << 16) | (iw[I_N_POLLED] << 32)
 
 
 @njit(cache=True)
@@ -740,6 +748,19 @@ def _finish(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, p: np.ndarray, k: 
     if iw[I_R_SHORT]:
         return _abort(fw, iw, 0, undo)
     iw[I_N_UPDATES] = undo
+    polled = 0
+    accepted = 0
+    at_polled = iw[I_AT_POLLED]
+    for i in range(iw[I_N_LOG]):  # the advisers polled, in polling order
+        entry = iw[iw[I_AT_LOG] + i]
+        kind = entry & 3
+        if kind != LOG_UNAVAILABLE:
+            iw[at_polled + polled] = entry >> 2
+            polled += 1
+            if kind == LOG_ACCEPTED:
+                accepted += 1
+    iw[I_N_POLLED] = polled
+    iw[I_N_ACCEPTED] = accepted
     if iw[I_FLATTEN] != 0:
         advised_probabilities(k, True, p_out)
         iw[I_CHANGED] = 1
@@ -750,5 +771,11 @@ def _finish(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, p: np.ndarray, k: 
         if iw[I_R_SHORT]:
             return _abort(fw, iw, 0, undo)
         iw[I_ACTION] = sample(p_out, u)
+    if polled:  # counted once the decision is sure to stand
+        iw[I_REQUESTED_STEPS] += 1
+        iw[I_POLLS] += polled
+        if accepted:
+            iw[I_ACCEPTED_STEPS] += 1
+            iw[I_ACCEPTS] += accepted
     iw[I_STATUS] = DONE
     return DONE
