@@ -452,15 +452,15 @@ class PreferenceAdvice(_Counters):
         Returns:
             The decision and the sampled action.
         """
-        action = self.act_local(state, tables, advisers, rng)
+        action = self.act_local(state, tables, advisers, rng)[0]
         return self._decision(advisers, None), action
 
     def act_local(self, state: int, tables: tuple[np.ndarray, list[float]],
-                  advisers: Sequence[Adviser], rng: RandomSource) -> int:
-        """`decide_local` that returns the action only (`local_decision` builds the record).
+                  advisers: Sequence[Adviser], rng: RandomSource) -> tuple[int, int]:
+        """`decide_local` without the record: returns the action and the decision's serial.
 
         The lockstep loop's fast path: the counters and the relevance are kept as
-        `decide_local` keeps them; the Decision is only built if someone asks for it.
+        `decide_local` keeps them; `local_decision(serial)` builds the record if asked for.
         """
         m = len(advisers)
         if tables[1] is not self._tab_par:  # new tables: their policies' parameters
@@ -496,12 +496,12 @@ class PreferenceAdvice(_Counters):
                 self._omega_newer = True
                 if self._omega_unknown:
                     self._store_polled(polled, self._omega_names, True)
-        self._decisions += 1
+        self._decisions = serial = self._decisions + 1
         self._local_advisers = advisers
-        return (result & 0xFFFF) - 1
+        return (result & 0xFFFF) - 1, serial
 
     def local_decision(self, serial: int) -> Decision:
-        """The Decision of the `act_local` after which `decisions` was `serial`.
+        """The Decision of the `act_local` that returned `serial`.
 
         Raises:
             RuntimeError: If a later decision has overwritten its record.
@@ -509,11 +509,6 @@ class PreferenceAdvice(_Counters):
         if serial != self._decisions:
             raise RuntimeError('the decision asked for was overwritten by a later one')
         return self._decision(self._local_advisers, None)
-
-    @property
-    def decisions(self) -> int:
-        """How many decisions this mechanism has made (the serial of the last one)."""
-        return self._decisions
 
     def _grow(self, m: int) -> None:
         self._sync()  # the buffer's omega go with it
@@ -650,7 +645,7 @@ class ExchangeTracker:
     the first run cq = bq = q_ep.
     """
 
-    __slots__ = ('_bq_decay', '_cq_decay', 'bq', 'count', 'cq', 'q_total', 'runs')
+    __slots__ = ('_bq_decay', '_cq_decay', '_stats', 'bq', 'count', 'cq', 'q_total', 'runs')
 
     def __init__(self, params: AdviceExchangeParams | None = None) -> None:
         params = params if params is not None else AdviceExchangeParams()
@@ -661,6 +656,8 @@ class ExchangeTracker:
         self.cq = 0.0
         self.bq = 0.0
         self.runs = 0
+        # The last `stats()`, until the statistics change (teammates ask for them every step).
+        self._stats: ExchangeStats | None = None
 
     @property
     def q_ep(self) -> float:
@@ -671,11 +668,13 @@ class ExchangeTracker:
         """Record Q(s, a_chosen) of one step."""
         self.q_total += q_value
         self.count += 1
+        self._stats = None
 
     def begin_run(self) -> None:
         """Start a new run's q_ep."""
         self.q_total = 0.0
         self.count = 0
+        self._stats = None
 
     def end_run(self) -> None:
         """Fold the run's q_ep into cq and bq."""
@@ -688,10 +687,14 @@ class ExchangeTracker:
         self.runs += 1
         self.q_total = 0.0
         self.count = 0
+        self._stats = None
 
     def stats(self) -> ExchangeStats:
-        """Return the statistics as an `ExchangeStats`."""
-        return ExchangeStats(self.q_ep, self.cq, self.bq, self.runs)
+        """Return the statistics as an `ExchangeStats` (frozen: one object until they change)."""
+        stats = self._stats
+        if stats is None:
+            stats = self._stats = ExchangeStats(self.q_ep, self.cq, self.bq, self.runs)
+        return stats
 
     def get_state(self) -> dict[str, float | int]:
         """Return a JSON-serialisable snapshot."""
@@ -705,6 +708,7 @@ class ExchangeTracker:
         self.cq = float(state['cq'])
         self.bq = float(state['bq'])
         self.runs = int(state['runs'])
+        self._stats = None
 
 
 class AdviceExchange(_Counters):

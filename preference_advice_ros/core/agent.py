@@ -233,14 +233,14 @@ class RobotAgent:
             decision = Decision(out.tolist())
             row = None
         elif tables:
-            mechanism = self.mechanism
-            action = mechanism.act_local(state, tables, advisers, rng)  # type: ignore[union-attr]
+            action, serial = self.mechanism.act_local(  # type: ignore[union-attr]
+                state, tables, advisers, rng)
             # Preference Advice sends no Q values; the record is built if asked for.
             self._chosen_q = self._qa[state * n + action]
             self.steps += 1
             self._pending = (state, action)
             self._decision = None
-            self._decision_serial = mechanism.decisions  # type: ignore[union-attr]
+            self._decision_serial = serial
             return action
         else:
             learner = self.learner

@@ -12,6 +12,7 @@ compiled update and policy (core/kernels.py) and checkpoints read.
 from __future__ import annotations
 
 import array
+import functools
 import math
 import os
 from collections.abc import Sequence
@@ -65,6 +66,14 @@ def _advice_factory():  # type: ignore[no-untyped-def]
 
 
 make_advice = _advice_factory()
+
+@functools.lru_cache(maxsize=8)
+def _alphas(exponent: float) -> np.ndarray:
+    """The learning rates 1 / (1 + v)^exponent for v < _ALPHA_CACHE (lookups, not powers)."""
+    table = np.array([(1.0 + v) ** -exponent for v in range(_ALPHA_CACHE)])
+    table.flags.writeable = False  # shared by every learner with this exponent
+    return table
+
 
 if array.array('I').itemsize != 4 or array.array('f').itemsize != 4:  # pragma: no cover
     raise ImportError('this platform has no 4-byte array typecodes I and f')
@@ -140,9 +149,7 @@ class TabularLearner:
         row[kernels.L_UPDATES] = self.updates.ctypes.data if self.updates is not None else 0
         row[kernels.L_STATES], row[kernels.L_N] = self.n_states, self.n_actions
         row[kernels.L_SARSA], row[kernels.L_EARLIER] = self._sarsa, self._earlier
-        # alpha for small counts, precomputed (a power costs more than a lookup).
-        self.kernel_floats = np.array([self._gamma, exponent,
-                                       *((1.0 + v) ** -exponent for v in range(_ALPHA_CACHE))])
+        self.kernel_floats = np.concatenate(([self._gamma, exponent], _alphas(exponent)))
 
     # --- reading -----------------------------------------------------------------------
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import importlib
 from collections.abc import Mapping, Sequence
+from operator import call
 from typing import Any
 
 from preference_advice_ros.core.corruption import corrupt, corruption_seed
@@ -197,6 +198,7 @@ class EmbeddedTeam:
         self._learns = [agent.learn for agent in self.agents]
         self._acts = [(agent.act, advisers)
                       for agent, advisers in zip(self.agents, self.advisers, strict=True)]
+        self._act_calls = [agent.act for agent in self.agents]
 
     def begin_run(self, run: int) -> None:
         """Start a run for every robot."""
@@ -206,12 +208,20 @@ class EmbeddedTeam:
     def learn(self, states: Sequence[int], rewards: Sequence[float],
               done: Sequence[bool]) -> None:
         """Learn phase, robot 0 first (each robot only touches itself)."""
-        for learn, state, reward, terminal in zip(self._learns, states, rewards, done,
-                                                  strict=True):
-            learn(state, reward, terminal)
+        n = len(self._learns)
+        if len(states) != n or len(rewards) != n or len(done) != n:
+            raise ValueError(f'learn: {len(states)} states, {len(rewards)} rewards, '
+                             f'{len(done)} flags for {n} robots')
+        for _ in map(call, self._learns, states, rewards, done):  # the loop in C
+            pass
 
     def act(self, states: Sequence[int], done: Sequence[bool]) -> list[int | None]:
         """Act phase: advisers are only read."""
+        n = len(self._acts)
+        if len(states) != n or len(done) != n:
+            raise ValueError(f'act: {len(states)} states, {len(done)} flags for {n} robots')
+        if not any(done):  # every robot acts: the loop in C
+            return list(map(call, self._act_calls, states, self.advisers))
         return [None if finished else act(state, advisers)
                 for (act, advisers), state, finished in zip(self._acts, states, done,
                                                             strict=True)]

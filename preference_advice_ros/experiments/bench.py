@@ -163,6 +163,8 @@ def team_overhead_seconds(iterations: int = 200_000) -> float:
 
     team._learns = [learn] * 4
     team._acts = [(act, ())] * 4
+    team._act_calls = [act] * 4
+    team.advisers = [()] * 4
     states, rewards, done = [0] * 4, [0.0] * 4, [False] * 4
     start = time.perf_counter()
     for _ in range(iterations):
