@@ -462,31 +462,15 @@ class PreferenceAdvice(_Counters):
         The lockstep loop's fast path: the counters and the relevance are kept as
         `decide_local` keeps them; `local_decision(serial)` builds the record if asked for.
         """
-        m = len(advisers)
-        if tables[1] is not self._tab_par:  # new tables: their policies' parameters
-            if m > self._capacity:
-                self._grow(m)
-            at = self._at[_k.I_AT_TAB_PAR]
-            self._fw[at:at + len(tables[1])] = tables[1]
-            self._tab_par = tables[1]
-        fw, relevance = self._fw, self._relevance
         # The buffer's omega of these advisers stands for the relevance's as long as the same
         # tables (the same advisers, in order) come back and nothing else wrote the
         # relevance: the kernel only changes the omega of the advisers it polls, `_sync`
         # copies them when the relevance is read, and a new adviser joins it at once.
-        if tables is not self._omega_tables or relevance.writes != self._omega_writes:
-            self._sync()  # the omega of the advisers before
-            names = self._omega_names = [a.name for a in advisers]
-            at_omega = self._at_omega
-            get = dict.get
-            fw[at_omega:at_omega + m] = [get(relevance, name, 0.0) for name in names]
-            unique = len(set(names)) == m  # one name twice: each decision stores its omega
-            self._omega_tables = tables if unique else None
-            self._omega_writes = relevance.writes
-            self._omega_unknown = sum(not dict.__contains__(relevance, x) for x in names)
-        buffer, start = rng.window(3 * m + 3)  # type: ignore[attr-defined]
+        if tables is not self._omega_tables or self._relevance.writes != self._omega_writes:
+            self._set_local_tables(tables, advisers)
+        buffer, start = rng.window(self._window)  # type: ignore[attr-defined]
         # Every answer comes from a table: one call, which always completes.
-        result = _k.decide_with_tables(fw, self._iw, buffer, tables[0], m, state, start)
+        result = _k.decide_with_tables(self._bufs, buffer, state, start)
         rng.advance((result >> 16) & 0xFFFF)  # type: ignore[attr-defined]
         polled = (result >> 32) & 0xFFFF
         if polled:
@@ -499,6 +483,31 @@ class PreferenceAdvice(_Counters):
         self._decisions = serial = self._decisions + 1
         self._local_advisers = advisers
         return (result & 0xFFFF) - 1, serial
+
+    def _set_local_tables(self, tables: tuple[np.ndarray, list[float]],
+                          advisers: Sequence[Adviser]) -> None:
+        """Lay the tables' parameters, the advisers' omega and the kernel's row out."""
+        m = len(advisers)
+        if tables[1] is not self._tab_par:  # new tables: their policies' parameters
+            if m > self._capacity:
+                self._grow(m)
+            at = self._at[_k.I_AT_TAB_PAR]
+            self._fw[at:at + len(tables[1])] = tables[1]
+            self._tab_par = tables[1]
+        fw, iw, relevance = self._fw, self._iw, self._relevance
+        self._sync()  # the omega of the advisers before
+        names = self._omega_names = [a.name for a in advisers]
+        at_omega = self._at_omega
+        get = dict.get
+        fw[at_omega:at_omega + m] = [get(relevance, name, 0.0) for name in names]
+        unique = len(set(names)) == m  # one name twice: each decision stores its omega
+        self._omega_tables = tables if unique else None
+        self._omega_writes = relevance.writes
+        self._omega_unknown = sum(not dict.__contains__(relevance, x) for x in names)
+        tabs = tables[0]
+        self._bufs = np.array([fw.ctypes.data, fw.size, iw.ctypes.data, iw.size,
+                               tabs.ctypes.data, tabs.size, m], dtype=np.int64)
+        self._window = 3 * m + 3  # numbers enough for any decision
 
     def local_decision(self, serial: int) -> Decision:
         """The Decision of the `act_local` that returned `serial`.

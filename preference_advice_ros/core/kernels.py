@@ -391,6 +391,8 @@ def _pointer_from_address(item):  # type: ignore[no-untyped-def]  # noqa: ANN001
 
 _float32_at = _pointer_from_address(types.float32)
 _uint32_at = _pointer_from_address(types.uint32)
+_float64_at = _pointer_from_address(types.float64)
+_int64_at = _pointer_from_address(types.int64)
 
 
 @njit(cache=True)
@@ -683,13 +685,22 @@ def preference_advice(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tabs: np
     return _finish(fw, iw, rbuf, p_cur, k_cur, p_out, undo)
 
 
+# A mechanism's buffers fw and iw and its `tabs` with m advisers, as one int64 row of addresses
+# and sizes (`decide_with_tables`; the mechanism keeps the arrays alive).
+(B_FW, B_FW_SIZE, B_IW, B_IW_SIZE, B_TABS, B_TABS_SIZE, B_M, B_COLUMNS) = range(8)
+
+
 @njit(cache=True)
-def decide_with_tables(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tabs: np.ndarray,
-                       m: int, state: int, r_start: int) -> int:
+def decide_with_tables(bufs: np.ndarray, rbuf: np.ndarray, state: int, r_start: int) -> int:
     """`preference_advice` for an advisee and m advisers that all have tables (one call).
 
-    The numbers from rbuf[r_start] on must cover the decision (3 m + 3 do).
+    bufs: the B_* row. The numbers from rbuf[r_start] on must cover the decision (3 m + 3
+    do). Returns the `outcome`.
     """
+    fw = carray(_float64_at(bufs[B_FW]), (bufs[B_FW_SIZE],))
+    iw = carray(_int64_at(bufs[B_IW]), (bufs[B_IW_SIZE],))
+    tabs = carray(_int64_at(bufs[B_TABS]), (bufs[B_TABS_SIZE],))
+    m = bufs[B_M]
     preference_advice(fw, iw, rbuf, tabs, m, state, True, r_start, rbuf.shape[0], m + 1, True)
     return outcome(iw)
 
