@@ -114,7 +114,8 @@ class RobotAgent:
         self.frozen = False
         self.runs = 0
         self._decision: Decision | None = None
-        self._decision_serial = 0  # > 0: the mechanism's record of its decision with it
+        # > 0: the record is the mechanism's of its decision with this serial; -1: NoAdvice's
+        self._decision_serial = 0
         self._n = self.learner.n_actions
         self._n_states = self.learner.n_states
         self._qa = self.learner._qa  # the learner's buffers, read directly on the hot path
@@ -227,15 +228,15 @@ class RobotAgent:
             advisers = [x for x in advisers if x is not self]
         rng = self.rng
         tables = self._local and self._tables(advisers)
-        if self._plain:  # NoAdvice.decide would return p_o(s) as it is
-            out = self._probs
-            action = own_action(self._kernel_row, self._policy_floats, state, rng.random(), out)
-            decision = Decision(out.tolist())
-            row = None
-        elif tables:
-            action, serial = self.mechanism.act_local(  # type: ignore[union-attr]
-                state, tables, advisers, rng)
-            # Preference Advice sends no Q values; the record is built if asked for.
+        if self._plain or tables:
+            if self._plain:  # NoAdvice.decide would return p_o(s) as it is
+                action = own_action(self._kernel_row, self._policy_floats, state, rng.random(),
+                                    self._probs)
+                serial = -1  # the record is Decision(p_o(s)), p_o(s) in self._probs
+            else:
+                action, serial = self.mechanism.act_local(  # type: ignore[union-attr]
+                    state, tables, advisers, rng)
+            # Neither sends Q values; the record is built if asked for.
             self._chosen_q = self._qa[state * n + action]
             self.steps += 1
             self._pending = (state, action)
@@ -280,9 +281,10 @@ class RobotAgent:
     @property
     def last_decision(self) -> Decision | None:
         """What the mechanism did at the last act (None before the run's first)."""
-        if self._decision_serial:
-            self._decision = self.mechanism.local_decision(  # type: ignore[union-attr]
-                self._decision_serial)
+        serial = self._decision_serial
+        if serial:
+            self._decision = Decision(self._probs.tolist()) if serial < 0 else (
+                self.mechanism.local_decision(serial))  # type: ignore[union-attr]
             self._decision_serial = 0
         return self._decision
 
