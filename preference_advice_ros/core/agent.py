@@ -186,7 +186,7 @@ class RobotAgent:
                 s, a = pending
                 if not self._sarsa:  # the update and the visit count in one compiled call
                     self._learn_step(self._kernel_row, self._kernel_floats, s, a, reward,
-                                     state, terminal, not terminal)
+                                     state, terminal)
                     return
                 learner = self.learner
                 deferred = self._deferred

@@ -350,15 +350,14 @@ def learning_rate(lt: np.ndarray, par: np.ndarray, s: int, a: int, count: bool) 
 
 @njit(cache=True)
 def learn_step(lt: np.ndarray, par: np.ndarray, s: int, a: int, r: float, state: int,
-               terminal: bool, count: bool) -> None:
-    """A robot's learn phase: `td_update` of (s, a) when s >= 0, then v_t(state) += 1 if count.
+               terminal: bool) -> None:
+    """A learning robot's learn phase: `td_update` of (s, a), then v_t(state) += 1.
 
-    The update bootstraps from `state` unless terminal (Q-learning only: SARSA(0) waits for
+    Unless terminal: then no bootstrap and no visit (Q-learning only: SARSA(0) waits for
     the next action and calls `td_update` itself).
     """
-    if s >= 0:
-        td_update(lt, par, s, a, r, -1 if terminal else state, -1)
-    if count:
+    td_update(lt, par, s, a, r, -1 if terminal else state, -1)
+    if not terminal:
         visits = carray(_uint32_at(lt[L_VISITS]), (lt[L_STATES],))
         v = np.int64(visits[state])
         if v < MAX_COUNT:
