@@ -4,8 +4,8 @@ Each equation of sections 3 and 4 is one small compiled function below, named wi
 equation number; preference.py validates inputs and calls these, the learner calls them for
 its policy and its advice, and `preference_advice` (Algorithm 1) calls them for every
 decision of Preference Advice. Nothing else computes these quantities. The learning update
-(eqs 4 and 5) is learner.py's own: a compiled call per update costs more than its arithmetic
-(`bench core`), and the lockstep loop updates one robot at a time.
+(eqs 4 and 5) is `td_update`, and `learn_step` is a robot's whole learn phase around it (the
+update and the visit count of the state reached) in one call.
 
 Bit for bit: numba compiles without fast-math, so every operation is the IEEE double
 operation written here, in the order written (sums run left to right from the first term,
@@ -254,6 +254,19 @@ def answer(q: np.ndarray, tv: np.ndarray, s: int, p_min: float, modified: bool, 
 
 
 @njit(cache=True)
+def own_action(lt: np.ndarray, pp: np.ndarray, s: int, u: float, out: np.ndarray) -> int:
+    """A learner's p(s, .) into out (`policy`, tables as `learner_row`) and the action u picks.
+
+    pp: the policy's parameters (p_min, modified, fill).
+    """
+    states = lt[L_STATES]
+    q = carray(_float32_at(lt[L_Q]), (states * lt[L_N],))
+    tv = carray(_uint32_at(lt[L_UPDATES] if lt[L_UPDATES] != 0 else lt[L_VISITS]), (states,))
+    _policy(q, tv, s, pp[0], pp[1] != 0.0, pp[2], out, np.empty(out.shape[0]))
+    return sample(out, u)
+
+
+@njit(cache=True)
 def sample(p: np.ndarray, u: float) -> int:
     """The action whose cumulative probability first exceeds u (the last one otherwise)."""
     total = 0.0
@@ -262,6 +275,93 @@ def sample(p: np.ndarray, u: float) -> int:
         if u < total:
             return a
     return p.shape[0] - 1
+
+
+# --- the learning update (eqs 4 and 5) ------------------------------------------------------
+
+# A learner's tables reach the kernels as one int64 row (`learner_row`): the addresses of Q
+# (float32 [S * n]), of the visit counts v_t(s) and, when they exist, of the per (s, a) and per
+# state update counts (uint32; 0 = none), then S, n and the rule's flags.
+(L_Q, L_VISITS, L_SA, L_UPDATES, L_STATES, L_N, L_SARSA, L_EARLIER, L_COLUMNS) = range(9)
+MAX_COUNT = 4294967295
+# A learner's float row (`learner_floats`): gamma, alpha's exponent, then alpha for v = 0, 1,
+# ... (precomputed: a power costs more than a lookup).
+(P_GAMMA, P_EXPONENT, P_ALPHA) = range(3)
+
+_uint32_np = np.uint32
+
+
+@njit(cache=True)
+def td_update(lt: np.ndarray, par: np.ndarray, s: int, a: int, r: float, s_next: int,
+              a_next: int) -> float:
+    """Eq 4 (Q-learning) or eq 5 (SARSA(0), lt[L_SARSA]) for Q(s, a); returns the new value.
+
+    s_next < 0: terminal (the target is r alone). alpha = 1 / (1 + v)^sigma with v = v_t(s)
+    counted so far; with per (s, a) counts (lt[L_SA]) v = the updates of (s, a), this one
+    included, or with lt[L_EARLIER] ('rcisl') the earlier ones and exponent 1. Counts
+    saturate at 2^32 - 1. Arithmetic in double, Q stored as float32.
+    """
+    n = lt[L_N]
+    q = carray(_float32_at(lt[L_Q]), (lt[L_STATES] * n,))
+    if s_next < 0:
+        target = r
+    else:
+        j = s_next * n
+        if lt[L_SARSA] != 0:
+            target = r + par[P_GAMMA] * np.float64(q[j + a_next])
+        else:
+            hi = np.float64(q[j])
+            for b in range(1, n):  # Python's max: the first of equal values
+                x = np.float64(q[j + b])
+                if x > hi:
+                    hi = x
+            target = r + par[P_GAMMA] * hi
+    i = s * n + a
+    alpha = learning_rate(lt, par, s, a, True)
+    old = np.float64(q[i])
+    q[i] = old + alpha * (target - old)
+    return np.float64(q[i])
+
+
+@njit(cache=True)
+def learning_rate(lt: np.ndarray, par: np.ndarray, s: int, a: int, count: bool) -> float:
+    """The learning rate of the update of (s, a) (`td_update`); count: count this update."""
+    n = lt[L_N]
+    if lt[L_SA] == 0:
+        v = np.int64(carray(_uint32_at(lt[L_VISITS]), (lt[L_STATES],))[s])
+    else:  # updates of (s, a): RCISL's exp_table(s, a) counts the earlier ones
+        i = s * n + a
+        sa = carray(_uint32_at(lt[L_SA]), (lt[L_STATES] * n,))
+        v = np.int64(sa[i])
+        if v < MAX_COUNT:
+            if count:
+                sa[i] = _uint32_np(v + 1)
+            if lt[L_EARLIER] == 0:
+                v += 1
+    if count and lt[L_UPDATES] != 0:
+        ua = carray(_uint32_at(lt[L_UPDATES]), (lt[L_STATES],))
+        u = np.int64(ua[s])
+        if u < MAX_COUNT:
+            ua[s] = _uint32_np(u + 1)
+    if v < par.shape[0] - P_ALPHA:
+        return par[P_ALPHA + v]
+    return (1.0 + np.float64(v)) ** -par[P_EXPONENT]
+
+
+@njit(cache=True)
+def learn_step(lt: np.ndarray, par: np.ndarray, s: int, a: int, r: float, state: int,
+               terminal: bool) -> None:
+    """A learning robot's learn phase: `td_update` of (s, a), then v_t(state) += 1.
+
+    Unless terminal: then no bootstrap and no visit (Q-learning only: SARSA(0) waits for
+    the next action and calls `td_update` itself).
+    """
+    td_update(lt, par, s, a, r, -1 if terminal else state, -1)
+    if not terminal:
+        visits = carray(_uint32_at(lt[L_VISITS]), (lt[L_STATES],))
+        v = np.int64(visits[state])
+        if v < MAX_COUNT:
+            visits[state] = _uint32_np(v + 1)
 
 
 # --- Algorithm 1 ----------------------------------------------------------------------------
@@ -290,6 +390,8 @@ def _pointer_from_address(item):  # type: ignore[no-untyped-def]  # noqa: ANN001
 
 _float32_at = _pointer_from_address(types.float32)
 _uint32_at = _pointer_from_address(types.uint32)
+_float64_at = _pointer_from_address(types.float64)
+_int64_at = _pointer_from_address(types.int64)
 
 
 @njit(cache=True)
@@ -319,7 +421,9 @@ def table_addresses(q_tables: tuple, visit_tables: tuple) -> np.ndarray:
  I_STATUS, I_USED, I_ACTION, I_N_LOG, I_CHANGED,
  I_AT_P, I_AT_P_OUT, I_AT_K_ANS, I_AT_PSI_ANS, I_AT_OMEGA, I_AT_TAB_PAR, I_AT_META_Q,
  I_AT_ANS, I_AT_LOG, I_AT_META_N, I_AT_UNDO, I_AT_UNDO_F, I_TABLES, I_R_SHORT,
- I_AT_TRACE, I_AT_TRACE_R, I_N_UPDATES, I_AT_SCRATCH, I_AT_ORDER, I_HEADER) = range(40)
+ I_AT_TRACE, I_AT_TRACE_R, I_N_UPDATES, I_AT_SCRATCH, I_AT_ORDER, I_N_POLLED, I_N_ACCEPTED,
+ I_AT_POLLED, I_REQUESTED_STEPS, I_ACCEPTED_STEPS, I_POLLS, I_ACCEPTS, I_HEADER) = range(47)
+# I_REQUESTED_STEPS ... I_ACCEPTS: the mechanism's per-run counters, counted by `_finish`.
 SCRATCH_VECTORS = 8
 """Vectors of n doubles in fw's scratch block (then 2 m doubles: keys, draws)."""
 # Advice status per adviser slot (iw[I_AT_ANS + j]).
@@ -580,6 +684,32 @@ def preference_advice(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tabs: np
     return _finish(fw, iw, rbuf, p_cur, k_cur, p_out, undo)
 
 
+# A mechanism's buffers fw and iw and its `tabs` with m advisers, as one int64 row of addresses
+# and sizes (`decide_with_tables`; the mechanism keeps the arrays alive).
+(B_FW, B_FW_SIZE, B_IW, B_IW_SIZE, B_TABS, B_TABS_SIZE, B_M, B_COLUMNS) = range(8)
+
+
+@njit(cache=True)
+def decide_with_tables(bufs: np.ndarray, rbuf: np.ndarray, state: int, r_start: int) -> int:
+    """`preference_advice` for an advisee and m advisers that all have tables (one call).
+
+    bufs: the B_* row. The numbers from rbuf[r_start] on must cover the decision (3 m + 3
+    do). Returns the `outcome`.
+    """
+    fw = carray(_float64_at(bufs[B_FW]), (bufs[B_FW_SIZE],))
+    iw = carray(_int64_at(bufs[B_IW]), (bufs[B_IW_SIZE],))
+    tabs = carray(_int64_at(bufs[B_TABS]), (bufs[B_TABS_SIZE],))
+    m = bufs[B_M]
+    preference_advice(fw, iw, rbuf, tabs, m, state, True, r_start, rbuf.shape[0], m + 1, True)
+    return outcome(iw)
+
+
+@njit(cache=True)
+def outcome(iw: np.ndarray) -> int:
+    """A finished decision's action + 1, numbers used and advisers polled, 16 bits each."""
+    return (iw[I_ACTION] + 1) | (iw[I_USED] << 16) | (iw[I_N_POLLED] << 32)
+
+
 @njit(cache=True)
 def _status(fw: np.ndarray, iw: np.ndarray, tabs: np.ndarray, j: int, first_table: int,
             state: int, p_m: np.ndarray, k_m: np.ndarray) -> int:
@@ -628,6 +758,19 @@ def _finish(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, p: np.ndarray, k: 
     if iw[I_R_SHORT]:
         return _abort(fw, iw, 0, undo)
     iw[I_N_UPDATES] = undo
+    polled = 0
+    accepted = 0
+    at_polled = iw[I_AT_POLLED]
+    for i in range(iw[I_N_LOG]):  # the advisers polled, in polling order
+        entry = iw[iw[I_AT_LOG] + i]
+        kind = entry & 3
+        if kind != LOG_UNAVAILABLE:
+            iw[at_polled + polled] = entry >> 2
+            polled += 1
+            if kind == LOG_ACCEPTED:
+                accepted += 1
+    iw[I_N_POLLED] = polled
+    iw[I_N_ACCEPTED] = accepted
     if iw[I_FLATTEN] != 0:
         advised_probabilities(k, True, p_out)
         iw[I_CHANGED] = 1
@@ -638,5 +781,11 @@ def _finish(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, p: np.ndarray, k: 
         if iw[I_R_SHORT]:
             return _abort(fw, iw, 0, undo)
         iw[I_ACTION] = sample(p_out, u)
+    if polled:  # counted once the decision is sure to stand
+        iw[I_REQUESTED_STEPS] += 1
+        iw[I_POLLS] += polled
+        if accepted:
+            iw[I_ACCEPTED_STEPS] += 1
+            iw[I_ACCEPTS] += accepted
     iw[I_STATUS] = DONE
     return DONE
