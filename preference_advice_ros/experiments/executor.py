@@ -176,6 +176,10 @@ def connect(n_jobs: int, scheduler: str | None) -> Iterator[Any]:
             stack.enter_context(dask.config.set(LOCAL_CLUSTER_CONFIG))
             cluster = LocalCluster(n_workers=n_jobs, threads_per_worker=1, processes=True,
                                    dashboard_address=None, memory_limit=0,
+                                   # The scheduler's HTTP routes (/health) start even
+                                   # without a dashboard: on a free port, not 8787, so two
+                                   # suites on one host do not collide (and warn).
+                                   scheduler_kwargs={'dashboard_address': '127.0.0.1:0'},
                                    silence_logs=logging.CRITICAL,
                                    preload=['preference_advice_ros.experiments.executor'])
             stack.callback(_quietly, cluster.close, timeout=CLOSE_TIMEOUT)

@@ -239,7 +239,10 @@ def test_a_sweep_on_a_real_cluster_writes_the_same_files_as_in_one_process(tmp_p
             (tmp_path / 'local' / path).read_bytes(), path
 
 
-def test_the_local_clusters_workers_run_without_dasks_profiler_and_stealing():
+def test_the_local_cluster_runs_without_dasks_profiler_and_stealing_nor_port_8787():
+    import socket
+    import warnings
+
     import dask
     import distributed  # noqa: F401 - loads Dask's distributed config defaults
 
@@ -249,7 +252,15 @@ def test_the_local_clusters_workers_run_without_dasks_profiler_and_stealing():
         return tuple(dask.config.get(k) for k in executor.LOCAL_CLUSTER_CONFIG)
 
     before = settings()
-    with executor.connect(1, None) as client:
+    with contextlib.ExitStack() as stack:
+        taken = stack.enter_context(socket.socket())
+        with contextlib.suppress(OSError):  # Dask's default HTTP port, taken as by another run
+            taken.bind(('127.0.0.1', 8787))
+            taken.listen()
+        caught = stack.enter_context(warnings.catch_warnings(record=True))
+        warnings.simplefilter('always')
+        client = stack.enter_context(executor.connect(1, None))
+        assert not [w for w in caught if '8787' in str(w.message)]
         (worker,) = client.run(settings).values()
         assert worker == tuple(executor.LOCAL_CLUSTER_CONFIG.values())
         assert client.run_on_scheduler(settings) == worker

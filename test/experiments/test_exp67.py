@@ -7,14 +7,12 @@ import dataclasses
 from pathlib import Path
 
 import numpy as np
+import pins
 import pytest
 
-from preference_advice_ros.experiments import cli, results, specs, suite
+from preference_advice_ros.experiments import cli, results, specs
 from preference_advice_ros.experiments.claims import difference_interval
-from preference_advice_ros.experiments.settings import Settings, load_settings
-
-TINY = Settings(trials=1, runs_team=3, runs_single=3, expert_runs=(1, 2, 3), max_iterations=150,
-                seed=7)
+from preference_advice_ros.experiments.settings import load_settings
 
 
 @pytest.fixture(scope='module')
@@ -104,11 +102,9 @@ def test_difference_interval_is_welchs() -> None:
 def test_a_small_run_of_experiments_6_and_7(tmp_path: Path) -> None:
     """One trial of a few conditions, embedded: the budget is spent exactly, communication is
     recorded, and a corrupted trial differs from its honest twin only through the answers."""
-    options = suite.SuiteOptions(TINY, (6, 7), tmp_path, 1, 'embedded', progress=False)
-    wanted = [(7, 'single_early_b100'), (7, 'single_preference_advice'),
-              (6, 'single_liar_expert'), (6, 'single_expert')]
-    the_plan = suite.plan(options, conditions=wanted)
-    suite.run_plans([the_plan], 1, 'embedded', False, lambda text: None, str(tmp_path))
+    the_plan = pins.run_small_67(tmp_path)
+    assert pins.small_67_digest(the_plan) == pins.pinned_small_67(), (
+        f'experiments 6 and 7 moved; if meant, regenerate: {pins.REGEN}')
 
     def records(exp: int, name: str) -> list:
         job = the_plan.trial_jobs[(exp, name, 0)]
