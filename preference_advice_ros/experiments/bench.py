@@ -177,8 +177,9 @@ def committed_suite_robot_steps(paper: Settings, root: Path | None = None
                                 ) -> tuple[float, Path] | None:
     """Robot-steps of a committed paper-scale suite run with `paper`'s settings, and its file.
 
-    A manifest counts if its settings equal `paper`'s, it ran all five experiments and it
-    computed every job itself (no trial kept from an earlier run).
+    A manifest counts if its settings equal `paper`'s, it ran all five experiments, and it
+    either computed every job itself or records `all_jobs` over every job of the suite (a run
+    resumed over several invocations).
     """
     root = root or Path(__file__).resolve().parents[2] / 'docs' / 'results'
     wanted = json.loads(json.dumps(paper.as_dict()))  # tuples as lists, as in the files
@@ -187,9 +188,13 @@ def committed_suite_robot_steps(paper: Settings, root: Path | None = None
             manifest = json.loads(path.read_text(encoding='utf-8'))
         except (OSError, ValueError):
             continue
-        if (manifest.get('settings') == wanted and manifest.get('jobs_kept') == 0
-                and manifest.get('experiments') == [1, 2, 3, 4, 5]
-                and manifest.get('robot_steps_computed')):
+        if manifest.get('settings') != wanted or manifest.get('experiments') != [1, 2, 3, 4, 5]:
+            continue
+        totals = manifest.get('all_jobs') or {}
+        if totals.get('robot_steps') and totals.get('jobs') == (
+                manifest.get('jobs_computed', 0) + manifest.get('jobs_kept', 0)):
+            return float(totals['robot_steps']), path
+        if manifest.get('jobs_kept') == 0 and manifest.get('robot_steps_computed'):
             return float(manifest['robot_steps_computed']), path
     return None
 
