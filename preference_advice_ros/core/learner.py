@@ -30,7 +30,6 @@ from preference_advice_ros.core.interfaces import Advice
 from preference_advice_ros.core.params import LearnerParams
 
 KIND = 'tabular_learner'
-_MAX_VISITS = 2**32 - 1
 # Learning rates precomputed for counts below this (`kernels.learning_rate`).
 _ALPHA_CACHE = 4096
 
@@ -250,7 +249,7 @@ class TabularLearner:
         """Count a visit of state `s` (v_t(s) += 1, saturating) and return the new count."""
         self._check_state(s)
         v = self._va[s]
-        if v < _MAX_VISITS:
+        if v < kernels.MAX_COUNT:  # the kernels' saturation, in one place
             v += 1
             self._va[s] = v
         return v
