@@ -162,11 +162,12 @@ def connect(n_jobs: int, scheduler: str | None) -> Iterator[Any]:
     from distributed import Client, LocalCluster
 
     # The suite says what matters in one line; Dask's own warnings about workers it
-    # restarts or connections it closes are for Dask's developers.
+    # restarts or connections it closes are for Dask's developers. Above CRITICAL: after a
+    # Ctrl-C the scheduler logs a closed client comm as critical, with a traceback.
     names = [n for n in logging.root.manager.loggerDict
              if n.split('.')[0] in ('distributed', 'tornado')]
     for name in ('distributed', 'tornado', *names):  # Dask's config sets some levels itself
-        logging.getLogger(name).setLevel(logging.CRITICAL)
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
     with contextlib.ExitStack() as stack:
         cluster = None
         if scheduler is None:

@@ -275,9 +275,9 @@ class RobotNode(Node):
         self._preference_pub = self.create_publisher(PreferenceVector, 'preference', 10)
         self._event_pub = self.create_publisher(AdviceEvent, 'advice_events', 10)
         self._outbox: queue.SimpleQueue = queue.SimpleQueue()
-        self._publisher = threading.Thread(target=self._publisher_loop, daemon=True,
-                                           name='publisher')
-        self._publisher.start()
+        self.publisher_thread = threading.Thread(target=self._publisher_loop, daemon=True,
+                                                 name='publisher')
+        self.publisher_thread.start()
         self.advice_node.create_service(RequestAdvice, 'request_advice',
                                         self._on_request_advice,
                                         callback_group=self._advice_group)
@@ -648,7 +648,7 @@ class RobotNode(Node):
     def stop_publisher(self) -> None:
         """Publish what is queued, then stop the publisher thread."""
         self._outbox.put(None)
-        self._publisher.join(timeout=2.0)
+        self.publisher_thread.join(timeout=2.0)
 
     def _on_end_run(self, request: EndRun.Request, response: EndRun.Response) -> EndRun.Response:
         agent = self.agent
@@ -722,9 +722,20 @@ def main(args: list[str] | None = None) -> int:
         advice_thread = threading.Thread(target=_spin_advice, args=(advice_executor,),
                                          daemon=True, name='advice')
         advice_thread.start()
+        run.threads += [advice_thread, node.publisher_thread]
+
+        def destroy_advice_node() -> None:
+            # A node destroyed while a thread still spins it can crash rclpy (ros2/rclpy#663):
+            # a spin that did not end in time is left to the process's exit instead.
+            if advice_thread.is_alive():
+                print('robot_node: the advice thread did not stop in time; its node is left '
+                      'to the exit', file=sys.stderr)
+                return
+            node.advice_node.destroy_node()
+
         run.cleanup += [lambda: advice_executor.shutdown(timeout_sec=2.0),
                         lambda: advice_thread.join(timeout=2.0), node.stop_publisher,
-                        node.advice_node.destroy_node]
+                        destroy_advice_node]
         executor.add_node(node)
         executor.spin()
     return run.code

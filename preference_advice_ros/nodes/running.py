@@ -19,12 +19,14 @@
 from __future__ import annotations
 
 import copy
+import faulthandler
 import json
 import os
 import re
 import signal
 import socket
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
@@ -48,6 +50,9 @@ CLAIM_WAIT_S = 3.0
 #: node that died stays on the graph for a while but says nothing, and is not waited for
 #: longer than this (a respawned robot starts this much later).
 CLAIM_CONFIRM_S = 5.0
+
+#: Seconds `NodeMain` waits for each executor's running callbacks when the node stops.
+EXECUTOR_STOP_S = 2.0
 
 #: The hidden topic (under the node's own name) on which nodes announce themselves.
 CLAIM_TOPIC = '~/_instance'
@@ -294,18 +299,28 @@ class NodeMain:
         node: The node, once built.
         executors: The executors `start` made for the node, before building it.
         cleanup: Steps to run before the node is destroyed, in order.
+        threads: Threads the body started that touch rclpy; should one outlive the clean-up,
+            the process ends at once with its code (`os._exit`), because a thread still
+            inside rclpy while the interpreter finalises can crash it.
         on_interrupt: Called with the signal's exit code (130, 143; 0 for a shutdown) when
             the spin is interrupted; returns the exit code.
     """
 
     def __init__(self, name: str, args: Sequence[str] | None) -> None:
-        """Install the signal handlers (before `rclpy.init`, see `Interrupts`)."""
+        """Install the signal handlers (before `rclpy.init`, see `Interrupts`).
+
+        Also faulthandler: should the C layers under rclpy ever crash the process, stderr
+        shows every Python thread's stack instead of a bare "Segmentation fault".
+        """
+        if not faulthandler.is_enabled():
+            faulthandler.enable()
         self.name = name
         self.args = args
         self.interrupts = Interrupts()
         self.code = 0
         self.node: Any = None
         self.cleanup: list[Callable[[], Any]] = []
+        self.threads: list[threading.Thread] = []
         self.on_interrupt: Callable[[int], int] | None = None
         self.executors: list[SingleThreadedExecutor] = []
         self._initialised = False
@@ -345,13 +360,26 @@ class NodeMain:
         self.interrupts.quiet()
         if self._initialised:
             node = self.node
-            cleanup_quietly([*self.cleanup, *([node.destroy_node] if node is not None else []),
+            # Every executor is shut down (its wake-up and signal guard conditions destroyed,
+            # its callbacks finished) before any node goes: rclpy is not safe against a node
+            # destroyed under an executor that may still touch it.
+            stop_executors = [lambda e=e: e.shutdown(timeout_sec=EXECUTOR_STOP_S)
+                              for e in self.executors]
+            cleanup_quietly([*self.cleanup, *stop_executors,
+                             *([node.destroy_node] if node is not None else []),
                              rclpy.try_shutdown])
         refused = getattr(self.node, 'refused', '')
         if refused:
             print(f'{self.name}: stopped: {refused}', file=sys.stderr)
             self.code = EXIT_BAD_PARAMETER
         self.interrupts.ignore()
+        stuck = [t.name for t in self.threads if t.is_alive()]
+        if stuck and handled:
+            print(f'{self.name}: thread(s) {", ".join(stuck)} did not stop in time; exiting '
+                  'without waiting for them', file=sys.stderr)
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(self.code)
         return handled
 
 
