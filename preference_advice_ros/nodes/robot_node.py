@@ -56,7 +56,6 @@ from preference_advice_interfaces.srv import (
 )
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -87,6 +86,7 @@ from preference_advice_ros.nodes.running import (
     finish_parameters,
 )
 from preference_advice_ros.nodes.validation import ROBOT_NAME, answer_advice_request, robot_name
+from preference_advice_ros.ros_backend.graph import SpinThread
 from preference_advice_ros.world.state import N_ACTIONS, N_STATES, ROBOT_TYPES
 
 #: Checkpoints of a trial kept per robot: the last two completed-run counts, so that every
@@ -695,18 +695,6 @@ class RobotNode(Node):
 
 
 
-def _spin_advice(executor: SingleThreadedExecutor) -> None:
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        # A Ctrl-C ends the context under this spin (rclpy's handler, at once): the main
-        # thread is stopping the node. Anything else is a real error.
-        if executor.context.ok():
-            raise
-
-
 def main(args: list[str] | None = None) -> int:
     """Run one robot node until Ctrl-C or shutdown.
 
@@ -719,23 +707,18 @@ def main(args: list[str] | None = None) -> int:
         executor, advice_executor = run.executors
         run.cleanup.append(node.stopping)
         advice_executor.add_node(node.advice_node)
-        advice_thread = threading.Thread(target=_spin_advice, args=(advice_executor,),
-                                         daemon=True, name='advice')
-        advice_thread.start()
-        run.threads += [advice_thread, node.publisher_thread]
+        advice = SpinThread(advice_executor, node.advice_node, 'advice')
+        advice.start()
+        run.threads += [advice.thread, node.publisher_thread]
 
         def destroy_advice_node() -> None:
-            # A node destroyed while a thread still spins it can crash rclpy (ros2/rclpy#663):
-            # a spin that did not end in time is left to the process's exit instead.
-            if advice_thread.is_alive():
+            if advice.thread.is_alive():  # never destroy a node under a live spin
                 print('robot_node: the advice thread did not stop in time; its node is left '
                       'to the exit', file=sys.stderr)
                 return
             node.advice_node.destroy_node()
 
-        run.cleanup += [lambda: advice_executor.shutdown(timeout_sec=2.0),
-                        lambda: advice_thread.join(timeout=2.0), node.stop_publisher,
-                        destroy_advice_node]
+        run.cleanup += [advice.stop, node.stop_publisher, destroy_advice_node]
         executor.add_node(node)
         executor.spin()
     return run.code

@@ -358,23 +358,27 @@ class NodeMain:
                 self.code = self.on_interrupt(self.interrupts.exit_code)
             handled = True
         self.interrupts.quiet()
+        stuck: list[str] = []
         if self._initialised:
-            node = self.node
-            # Every executor is shut down (its wake-up and signal guard conditions destroyed,
-            # its callbacks finished) before any node goes: rclpy is not safe against a node
-            # destroyed under an executor that may still touch it.
-            stop_executors = [lambda e=e: e.shutdown(timeout_sec=EXECUTOR_STOP_S)
-                              for e in self.executors]
-            cleanup_quietly([*self.cleanup, *stop_executors,
-                             *([node.destroy_node] if node is not None else []),
-                             rclpy.try_shutdown])
+            cleanup_quietly(self.cleanup)
+            stuck = [t.name for t in self.threads if t.is_alive()]
+            if not stuck:
+                # Every executor is shut down (its wake-up and signal guard conditions
+                # destroyed) before any node goes, and only once no thread spins it: rclpy
+                # is not safe against either under a live wait (ros_backend.graph.SpinThread).
+                node = self.node
+                cleanup_quietly([*(lambda e=e: e.shutdown(timeout_sec=EXECUTOR_STOP_S)
+                                   for e in self.executors),
+                                 *([node.destroy_node] if node is not None else []),
+                                 rclpy.try_shutdown])
         refused = getattr(self.node, 'refused', '')
         if refused:
             print(f'{self.name}: stopped: {refused}', file=sys.stderr)
             self.code = EXIT_BAD_PARAMETER
         self.interrupts.ignore()
-        stuck = [t.name for t in self.threads if t.is_alive()]
         if stuck and handled:
+            # Nothing more is destroyed under them, and the interpreter is not finalised
+            # under them either (a thread inside rclpy then can crash it): exit at once.
             print(f'{self.name}: thread(s) {", ".join(stuck)} did not stop in time; exiting '
                   'without waiting for them', file=sys.stderr)
             sys.stdout.flush()

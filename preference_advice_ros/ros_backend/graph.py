@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, ShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 
@@ -58,14 +58,8 @@ class GraphClient:
         self.node = Node(name, context=context, start_parameter_services=False)
         self._executor = SingleThreadedExecutor(context=context)
         self._executor.add_node(self.node)
-        self._thread = threading.Thread(target=self._spin, name=f'{name}-spin', daemon=True)
+        self._thread = SpinThread(self._executor, self.node, f'{name}-spin')
         self._thread.start()
-
-    def _spin(self) -> None:
-        try:
-            self._executor.spin()
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
 
     def client(self, srv_type: type, service: str) -> Any:
         """Return (creating once) a client of `service`."""
@@ -200,11 +194,69 @@ class GraphClient:
 
     def close(self) -> None:
         """Stop spinning and destroy the node (not a node given by its owner)."""
-        if self._executor is None:
+        if self._executor is None or self._thread is None:
             return
-        self._executor.shutdown(timeout_sec=1.0)
-        self._thread.join(timeout=2.0)
-        self.node.destroy_node()
+        if self._thread.stop(timeout=2.0):
+            self.node.destroy_node()  # else left to the process's exit (see SpinThread)
+
+
+class SpinThread:
+    """A SingleThreadedExecutor spun in a daemon thread, and stopped without racing rclpy.
+
+    rclpy's `Executor.shutdown()` destroys the executor's guard conditions at once, even
+    while another thread is waiting on them (in Jazzy it skips its wait for running
+    callbacks), and a DDS thread may then touch freed memory: a robot node died of SIGSEGV
+    that way on Ctrl-C (faulthandler: its advice thread inside `wait_set.wait`, the main
+    thread just past `shutdown`). So `stop` wakes the spin with a guard condition of its own,
+    lets the thread leave `spin_once`, joins it, and only then shuts the executor down.
+
+    Attributes:
+        executor: The executor spun.
+        thread: The spinning thread.
+    """
+
+    def __init__(self, executor: SingleThreadedExecutor, node: Node, name: str) -> None:
+        """Prepare to spin `executor` (holding `node`, which gets the wake-up guard)."""
+        self.executor = executor
+        self._stopping = threading.Event()
+        self._wake = node.create_guard_condition(lambda: None)
+        self.thread = threading.Thread(target=self._spin, name=name, daemon=True)
+
+    def start(self) -> None:
+        """Start spinning."""
+        self.thread.start()
+
+    def _spin(self) -> None:
+        try:
+            while not self._stopping.is_set() and self.executor.context.ok():
+                self.executor.spin_once()
+        except (KeyboardInterrupt, ExternalShutdownException, ShutdownException):
+            pass
+        except Exception:
+            # A Ctrl-C shuts the context down under the spin (rclpy's signal handler) while
+            # the owner stops the node: only an error of a live spin is one.
+            if self.executor.context.ok() and not self._stopping.is_set():
+                raise
+
+    def stop(self, timeout: float = 2.0) -> bool:
+        """End the spin (after the callback running, if any), then shut the executor down.
+
+        Returns:
+            True when the thread ended within `timeout` and the executor is shut down;
+            False when it is still inside a callback (the executor is then left alone: its
+            owner must not destroy the nodes under it).
+        """
+        self._stopping.set()
+        try:
+            self._wake.trigger()
+        except Exception:  # noqa: BLE001 - a context already shut down: the spin ends anyway
+            pass
+        if self.thread.ident is not None:
+            self.thread.join(timeout)
+        if self.thread.is_alive():
+            return False
+        self.executor.shutdown(timeout_sec=0)
+        return True
 
 
 def ensure_init(args: Sequence[str] | None = None) -> bool:

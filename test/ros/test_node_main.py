@@ -10,14 +10,17 @@ so that a crash that remains shows every thread's stack.
 from __future__ import annotations
 
 import signal
+import sys
 import textwrap
+from pathlib import Path
 
-# A node with a second executor spun in a thread (as robot_node's advice executor is). With
+# A node with a second executor spun by a SpinThread (as robot_node's advice executor is). With
 # STUCK=1 the thread is a registered one that never ends (a callback that never returns).
-SCRIPT = textwrap.dedent('''
+SCRIPT = textwrap.dedent("""
     import faulthandler, os, sys, threading
     from rclpy.node import Node
     from preference_advice_ros.nodes.running import NodeMain
+    from preference_advice_ros.ros_backend.graph import SpinThread
 
     class Probe(Node):
         def __init__(self):
@@ -38,16 +41,15 @@ SCRIPT = textwrap.dedent('''
             node = run.start(Probe, executors=2)
             executor, helper_executor = run.executors
             helper_executor.add_node(node.helper)
-            spinner = threading.Thread(target=helper_executor.spin, daemon=True, name='helper')
+            spinner = SpinThread(helper_executor, node.helper, 'helper')
             spinner.start()
             stuck = threading.Event()
             if os.environ.get('STUCK') == '1':
                 never = threading.Thread(target=stuck.wait, daemon=True, name='never')
                 never.start()
                 run.threads.append(never)
-            run.threads.append(spinner)
-            run.cleanup += [lambda: helper_executor.shutdown(timeout_sec=2.0),
-                            lambda: spinner.join(timeout=2.0)]
+            run.threads.append(spinner.thread)
+            run.cleanup.append(lambda: print('helper stopped:', spinner.stop(), flush=True))
             executor.add_node(node)
             print('faulthandler', faulthandler.is_enabled(), 'ready', flush=True)
             executor.spin()
@@ -55,7 +57,7 @@ SCRIPT = textwrap.dedent('''
         return run.code
 
     sys.exit(main())
-''')
+""")
 
 
 def _start(spawn_python, stuck: bool):  # noqa: ANN001, ANN202
@@ -69,6 +71,7 @@ def test_ctrl_c_shuts_every_executor_down_before_the_nodes_go(spawn_python):
     process.popen.send_signal(signal.SIGINT)
     process.popen.send_signal(signal.SIGINT)  # twice, as under ros2 launch
     assert process.wait(timeout=30) == 0, process.output
+    assert 'helper stopped: True' in process.output, process.output
     assert 'executors shut down at destroy: True' in process.output, process.output
     assert 'returned 0' in process.output  # the normal path: main returns
     assert 'did not stop in time' not in process.output
@@ -80,4 +83,20 @@ def test_a_thread_that_outlives_the_clean_up_ends_the_process_at_once(spawn_pyth
     assert process.wait(timeout=30) == 0, process.output
     assert 'probe_node: thread(s) never did not stop in time' in process.output, process.output
     assert 'returned' not in process.output  # os._exit: no interpreter finalisation under it
+    assert 'executors shut down at destroy' not in process.output  # nothing destroyed
     assert 'Fatal Python error' not in process.output
+
+
+def test_ctrl_c_while_a_node_is_still_importing_ends_it_quietly(spawn_python, tmp_path):
+    """`ros2 launch` stops a team whose first node refused while the others still import
+    (seconds under load): no KeyboardInterrupt traceback from the middle of an import."""
+    script = Path(sys.prefix) / 'bin' / 'robot_node'  # the console script ros2 run starts
+    # -X importtime prints each import as it completes: the signal lands right after the
+    # nodes package, while robot_node's own (slow) imports are still going on.
+    process = spawn_python('-X', 'importtime', str(script), '--ros-args', '-r',
+                           '__ns:=/robot_0', '-p', 'robot_id:=0',
+                           env={'HOME': str(tmp_path)})
+    assert process.wait_for_line(r'\|\s+preference_advice_ros\.nodes$', 60), process.output
+    process.popen.send_signal(signal.SIGINT)
+    assert process.wait(timeout=30) == 0, process.output
+    assert 'Traceback' not in process.output and 'ready' not in process.output, process.output
