@@ -55,13 +55,13 @@ def _percentile(values: list[float], q: float) -> float:
 
 def _echo_server(namespace: str) -> int:
     """The floor's server: RequestAdvice answered with a constant, robot_node's threads."""
-    import threading
-
     import rclpy
     from preference_advice_interfaces.srv import RequestAdvice
     from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.node import Node
+
+    from preference_advice_ros.ros_backend.graph import SpinThread
 
     def echo(request: RequestAdvice.Request, response: RequestAdvice.Response
              ) -> RequestAdvice.Response:
@@ -78,26 +78,20 @@ def _echo_server(namespace: str) -> int:
                           callback_group=MutuallyExclusiveCallbackGroup())
     helper_executor = SingleThreadedExecutor()
     helper_executor.add_node(helper)
-
-    def spin_helper() -> None:
-        try:
-            helper_executor.spin()
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-
-    thread = threading.Thread(target=spin_helper, daemon=True, name='advice')
-    thread.start()
+    spinner = SpinThread(helper_executor, helper, 'advice')  # as robot_node spins its helper
+    spinner.start()
     print('echo ready', flush=True)
+    executor = SingleThreadedExecutor()
     try:
-        executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        helper_executor.shutdown(timeout_sec=1.0)
-        thread.join(timeout=2.0)
-        helper.destroy_node()
+        stopped = spinner.stop(timeout=2.0)
+        executor.shutdown(timeout_sec=1.0)
+        if stopped:
+            helper.destroy_node()
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
