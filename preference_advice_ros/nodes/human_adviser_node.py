@@ -308,7 +308,7 @@ def main(args: list[str] | None = None) -> int:
         run.cleanup.append(node.close)
         executor = run.executors[0]
         executor.add_node(node)
-        executor.spin()
+        run.spin(executor)
     return run.code
 
 

@@ -720,7 +720,7 @@ def main(args: list[str] | None = None) -> int:
 
         run.cleanup += [advice.stop, node.stop_publisher, destroy_advice_node]
         executor.add_node(node)
-        executor.spin()
+        run.spin(executor)
     return run.code
 
 

@@ -4,8 +4,11 @@
   the process group, once forwarded by launch), and impatient users press it again. The first
   SIGINT or SIGTERM stops spinning (KeyboardInterrupt); every later one is only counted, so
   the clean-up (destroying nodes and clients) is never interrupted half-way: no traceback, no
-  crash, and the exit code the node chose. Installed before `rclpy.init`, so rclpy's own
-  handler (which wakes the executors) chains to it.
+  crash, and the exit code the node chose. A node's rclpy installs no signal handler of its
+  own (`SignalHandlerOptions.NO`): rclpy's shuts the context down from another thread at the
+  signal, under executors still spinning (a wait set built on a context just shut down raised
+  RCLError out of `spin`, exit 1), so `NodeMain.spin` waits in short slices instead, and the
+  signal is seen between them.
 - `init_ros`: `rclpy.init` with the reason in one line instead of an RCLError traceback when
   the ROS arguments are wrong (a params file that is missing or is not valid YAML).
 - `claim_name`: a node refuses to serve under a full name that a live node already serves in
@@ -51,6 +54,9 @@ CLAIM_WAIT_S = 3.0
 #: longer than this (a respawned robot starts this much later).
 CLAIM_CONFIRM_S = 5.0
 
+#: Seconds of one wait of `NodeMain.spin`: how late at most a Ctrl-C is seen by an idle node.
+SPIN_SLICE_S = 0.1
+
 #: Seconds `NodeMain` waits for each executor's running callbacks when the node stops.
 EXECUTOR_STOP_S = 2.0
 
@@ -76,8 +82,10 @@ class Interrupts:
     """
 
     def __init__(self) -> None:
-        """Install the handlers (call before `rclpy.init`)."""
-        self.received: list[int] = []
+        """Install the handlers; signals received while the modules imported count first."""
+        from preference_advice_ros.nodes import EARLY_SIGNALS
+
+        self.received: list[int] = list(EARLY_SIGNALS)
         self._quiet = False
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._handle)
@@ -138,12 +146,18 @@ def _explain_ros_args(args: Sequence[str], error: Exception) -> str:
     return f'bad ROS arguments: {text.removeprefix("failed to initialize rcl: ")}'
 
 
-def init_ros(args: Sequence[str] | None) -> str:
-    """`rclpy.init(args=args)`; return '' or why the ROS arguments were refused."""
-    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+def init_ros(args: Sequence[str] | None, *, own_signals: bool = False) -> str:
+    """`rclpy.init(args=args)`; return '' or why the ROS arguments were refused.
 
+    own_signals: the caller handles SIGINT/SIGTERM itself (`Interrupts`), so rclpy installs
+    no handler (see the module docstring); else rclpy's own.
+    """
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    options = SignalHandlerOptions.NO if own_signals else SignalHandlerOptions.ALL
     try:
-        rclpy.init(args=args)
+        rclpy.init(args=args, signal_handler_options=options)
     except _rclpy.RCLError as error:
         return _explain_ros_args(list(sys.argv if args is None else args), error)
     return ''
@@ -284,7 +298,7 @@ class NodeMain:
                 node = run.start(WorldNode)
                 executor = run.executors[0]
                 executor.add_node(node)
-                executor.spin()
+                run.spin(executor)
             return run.code
 
     `start` initialises rclpy and builds the node; a bad ROS argument, a `ParameterError` or a
@@ -328,6 +342,17 @@ class NodeMain:
     def __enter__(self) -> NodeMain:
         return self
 
+    def spin(self, executor: SingleThreadedExecutor) -> None:
+        """Spin `executor` until a signal (KeyboardInterrupt) or the context's shutdown.
+
+        In slices of `SPIN_SLICE_S`: a signal's Python handler runs only between them, since
+        rclpy installs none to wake the wait (see the module docstring). Work that arrives
+        is taken at once; only an idle node wakes, 1 / SPIN_SLICE_S times a second.
+        """
+        context = executor.context
+        while context.ok():
+            executor.spin_once(timeout_sec=SPIN_SLICE_S)
+
     def start(self, make: Callable[[], Node], executors: int = 1) -> Any:
         """Initialise rclpy with the arguments, make the executors, then build the node.
 
@@ -338,7 +363,9 @@ class NodeMain:
         Raises:
             Refused: If the ROS arguments are refused (the block ends with code 2).
         """
-        error = init_ros(self.args)
+        if self.interrupts.received:  # while the node's modules imported (nodes/__init__.py)
+            raise KeyboardInterrupt(signal.Signals(self.interrupts.received[0]).name)
+        error = init_ros(self.args, own_signals=True)
         if error:
             raise Refused(error)
         self._initialised = True
@@ -387,5 +414,6 @@ class NodeMain:
         return handled
 
 
-__all__ = ['CLAIM_CONFIRM_S', 'CLAIM_WAIT_S', 'READ_ONLY', 'Interrupts', 'NodeMain', 'Refused',
-           'claim_name', 'cleanup_quietly', 'domain_text', 'finish_parameters', 'init_ros']
+__all__ = ['CLAIM_CONFIRM_S', 'CLAIM_WAIT_S', 'READ_ONLY', 'SPIN_SLICE_S', 'Interrupts',
+           'NodeMain', 'Refused', 'claim_name', 'cleanup_quietly', 'domain_text',
+           'finish_parameters', 'init_ros']

@@ -194,7 +194,7 @@ def main(args: list[str] | None = None) -> int:
         node = run.start(WorldNode)
         executor = run.executors[0]  # single-threaded: one call at a time, the arena is sequential
         executor.add_node(node)
-        executor.spin()
+        run.spin(executor)
     return run.code
 
 

@@ -14,6 +14,8 @@ import sys
 import textwrap
 from pathlib import Path
 
+import pytest
+
 # A node with a second executor spun by a SpinThread (as robot_node's advice executor is). With
 # STUCK=1 the thread is a registered one that never ends (a callback that never returns).
 SCRIPT = textwrap.dedent("""
@@ -52,7 +54,7 @@ SCRIPT = textwrap.dedent("""
             run.cleanup.append(lambda: print('helper stopped:', spinner.stop(), flush=True))
             executor.add_node(node)
             print('faulthandler', faulthandler.is_enabled(), 'ready', flush=True)
-            executor.spin()
+            run.spin(executor)
         print('returned', run.code, flush=True)
         return run.code
 
@@ -87,15 +89,19 @@ def test_a_thread_that_outlives_the_clean_up_ends_the_process_at_once(spawn_pyth
     assert 'Fatal Python error' not in process.output
 
 
-def test_ctrl_c_while_a_node_is_still_importing_ends_it_quietly(spawn_python, tmp_path):
-    """`ros2 launch` stops a team whose first node refused while the others still import
-    (seconds under load): no KeyboardInterrupt traceback from the middle of an import."""
-    script = Path(sys.prefix) / 'bin' / 'robot_node'  # the console script ros2 run starts
+@pytest.mark.parametrize('start', ['console script', 'python -m'])
+def test_ctrl_c_while_a_node_is_still_importing_ends_it_quietly(spawn_python, tmp_path, start):
+    """`ros2 launch` (console scripts) or the team launcher (`python -m`) stops a team whose
+    first node refused while the others still import (seconds under load): no
+    KeyboardInterrupt traceback from the middle of an import, exit code 0."""
+    if start == 'console script':  # what ros2 run and ros2 launch start
+        command = [str(Path(sys.prefix) / 'bin' / 'robot_node')]
+    else:
+        command = ['-m', 'preference_advice_ros.nodes.robot_node']
     # -X importtime prints each import as it completes: the signal lands right after the
     # nodes package, while robot_node's own (slow) imports are still going on.
-    process = spawn_python('-X', 'importtime', str(script), '--ros-args', '-r',
-                           '__ns:=/robot_0', '-p', 'robot_id:=0',
-                           env={'HOME': str(tmp_path)})
+    process = spawn_python('-X', 'importtime', *command, '--ros-args', '-r', '__ns:=/robot_0',
+                           '-p', 'robot_id:=0', env={'HOME': str(tmp_path)})
     assert process.wait_for_line(r'\|\s+preference_advice_ros\.nodes$', 60), process.output
     process.popen.send_signal(signal.SIGINT)
     assert process.wait(timeout=30) == 0, process.output
