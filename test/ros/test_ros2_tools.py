@@ -108,6 +108,12 @@ def team(install: Path, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Te
             the_team.world.wait_for_line(r'world ready', 120)
             for i, robot in enumerate(the_team.robots):
                 robot.wait_for_line(rf'robot_{i} \(\S+\) ready', 120)
+            # Ready is not yet seen by the CLI: its daemon discovers the graph over seconds,
+            # and a `ros2 param` call before that says "Node not found" (whichever test of
+            # this module runs first).
+            wanted = {'/world_node', *(f'/robot_{i}/robot_node' for i in range(ROBOTS))}
+            names, listed = list_nodes(NODE_LIST, env, cwd, lambda n: wanted <= set(n), 120)
+            assert wanted <= set(names), listed
             yield the_team
         finally:
             extra = [the_team.coordinator] if the_team.coordinator else []
