@@ -213,8 +213,8 @@ class CoordinatorNode(Node):
                                       'completed trials are kept, rerun to continue')
             self.exit_code = self.exit_code or 130
         except Exception as error:  # noqa: BLE001 - reported, then the node exits non-zero
-            # Interrupted: rclpy's own signal handler ends the context at once, so the call in
-            # flight can fail here before the main thread has seen the signal.
+            # Interrupted: the wind-down (or a context shut down under it) ends the call in
+            # flight, which fails here; that is a stop, not a failure.
             if self.exit_code or not self.context.ok():
                 self.exit_code = self.exit_code or 130
                 self.get_logger().warning(f'interrupted ({type(error).__name__} of the call in '
