@@ -1,11 +1,14 @@
 """`preference-advice publish`: a finished suite into docs/, and the README's claims table.
 
     preference-advice publish --from results/paper --to docs/results/paper
+    preference-advice publish --from results/study --to docs/results/study
     preference-advice publish --readme            # README claims table from docs/results/*/
 
 The first copies what anyone needs to check a report against its data (report.md,
 manifest.json, claims.csv, every exp<N>/runs.csv, relevance.csv and figure) and nothing else
-(trial files and expert checkpoints stay behind). The copy is made next to the destination
+(trial files and expert checkpoints stay behind). A finished divergence study (`preference-advice
+study divergences`) is published the same way: its report.md, manifest.json, divergences.csv
+and divergences.png. The copy is made next to the destination
 and swapped in, so an interrupted publish leaves the old folder or the new one.
 
 The second reads every docs/results/<folder>/claims.csv and rewrites the README between
@@ -32,6 +35,7 @@ ROOT = Path(__file__).resolve().parents[2]
 BEGIN = '<!-- claims:begin -->'
 END = '<!-- claims:end -->'
 TOP_FILES = ('report.md', 'manifest.json', 'claims.csv')
+STUDY_FILES = ('report.md', 'manifest.json', 'divergences.csv', 'divergences.png')
 DATA_FILES = ('runs.csv', 'relevance.csv')
 
 
@@ -45,6 +49,13 @@ def files_to_publish(source: Path) -> list[Path]:
     Raises:
         PublishError: If a file the report needs is missing.
     """
+    if (source / 'divergences.csv').is_file() and not (source / 'claims.csv').exists():
+        missing = [name for name in STUDY_FILES if not (source / name).is_file()]
+        if missing:
+            raise PublishError(f'{source} is not a finished study: no {", ".join(missing)} '
+                               '(run `preference-advice study divergences --out` there to '
+                               'the end)')
+        return [Path(name) for name in STUDY_FILES]
     missing = [name for name in TOP_FILES if not (source / name).is_file()]
     if missing:
         raise PublishError(f'{source} is not a finished suite: no {", ".join(missing)} '

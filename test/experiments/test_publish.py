@@ -106,3 +106,20 @@ def test_publishing_into_the_source_is_refused(tmp_path):
     source = _suite(tmp_path / 'run', 'paper', CLAIMS)
     with pytest.raises(publish.PublishError, match='inside'):
         publish.publish(source, source / 'docs')
+
+
+def test_a_finished_study_is_published_and_an_unfinished_one_refused(tmp_path, capsys):
+    study = tmp_path / 'study'
+    (study / 'variants' / 'x').mkdir(parents=True)
+    (study / 'variants' / 'x' / 'trial_000.json').write_text('{}')  # stays behind
+    for name in publish.STUDY_FILES:
+        (study / name).write_text(name)
+    target = tmp_path / 'docs' / 'study'
+    assert publish.main(['--from', str(study), '--to', str(target)]) == 0
+    assert sorted(p.name for p in target.iterdir()) == sorted(publish.STUDY_FILES)
+    assert (target / 'divergences.csv').read_text() == 'divergences.csv'
+    (study / 'divergences.png').unlink()  # the figure is written last
+    assert publish.main(['--from', str(study), '--to', str(tmp_path / 'other')]) == 2
+    assert 'is not a finished study: no divergences.png' in capsys.readouterr().err
+    assert not (tmp_path / 'other').exists()
+    assert publish.published_folders(tmp_path / 'docs') == []  # not a claims table column
