@@ -24,11 +24,24 @@ Numbers are noisy on a shared machine; rerun before quoting them.
 from __future__ import annotations
 
 import argparse
+import atexit
 import os
+import shutil
 import statistics
 import sys
+import tempfile
 import time
 from collections.abc import Sequence
+
+_CHECKPOINTS: list[str] = []
+
+
+def _checkpoint_dir() -> str:
+    """This run's own folder for the robots' checkpoints, removed when the bench ends."""
+    if not _CHECKPOINTS:
+        _CHECKPOINTS.append(tempfile.mkdtemp(prefix='pa-bench-ck-'))
+        atexit.register(shutil.rmtree, _CHECKPOINTS[0], True)
+    return _CHECKPOINTS[0]
 
 
 def _cpu_seconds(pids: Sequence[int]) -> float:
@@ -107,7 +120,7 @@ def _round_trip(samples: int) -> dict[str, dict[str, float]]:
     sink = open(os.devnull, 'w')  # noqa: SIM115
     echo_ns = f'/bench_echo{os.getpid()}'
     processes = [robot_process(i, 'S-NR', sink=sink,
-                               params={'team_size': 2, 'checkpoint_dir': '/tmp/pa-bench-ck'})
+                               params={'team_size': 2, 'checkpoint_dir': _checkpoint_dir()})
                  for i in range(2)]
     processes.append(NodeProcess('echo', 'preference_advice_ros.tools.bench',
                                  ['--serve-echo', echo_ns], sink=sink))
@@ -203,7 +216,7 @@ def _team(runs: int, cap: int, seed: int, count: bool
     for i in range(4):
         processes.append(NodeProcess(f'robot_{i}', NODE_MODULES['robot_node'], ros_args(
             f'{prefix}/robot_{i}', {'robot_id': i, 'robot_type': 'S-NR', 'team_size': 4,
-                                    'checkpoint_dir': '/tmp/pa-bench-ck'},
+                                    'checkpoint_dir': _checkpoint_dir()},
             team_params_files('robot')), sink=sink))
     graph = GraphClient('bench_coordinator')
     # Counting costs the coordinator CPU (a serialization per call, a subscription per
