@@ -21,7 +21,7 @@ _NODES = ('robot_node', 'world_node', 'human_adviser_node', 'coordinator_node')
 EARLY_SIGNALS: list[int] = []
 
 
-def _this_node() -> str:
+def this_node() -> str:
     """The node this process runs ('' if none): from `-m <module>` or the script's name."""
     argv = list(getattr(sys, 'orig_argv', []))
     if '-m' in argv[:-1]:  # sys.argv[0] is only '-m' while the packages import
@@ -34,7 +34,7 @@ def _record(signum: int, frame: object) -> None:  # noqa: ARG001 - signal handle
     EARLY_SIGNALS.append(signum)
 
 
-if (_this_node() in _NODES and threading.current_thread() is threading.main_thread()
+if (this_node() in _NODES and threading.current_thread() is threading.main_thread()
         and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
     for _sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(_sig, _record)

@@ -21,6 +21,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import faulthandler
 import json
@@ -31,6 +32,7 @@ import socket
 import sys
 import threading
 import time
+import traceback
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
@@ -308,6 +310,16 @@ class NodeMain:
     steps run (even when one fails), then the node is destroyed and rclpy shut down; a node
     whose `refused` says it gave its name up later exits with 2 too.
 
+    Run as the node's own process (`exit_at_end`), once the node was built, the process then
+    ends at once with that code (`os._exit`, after flushing stdout and stderr; a node refused
+    while being built is left to the interpreter, which destroys it): every node, executor and
+    the context are gone by then, and what is left, the interpreter's finalisation, can abort the
+    process ("terminate called without an active exception", exit 134) when any thread is still
+    inside an rclpy call; a daemon thread reacquiring the GIL while the interpreter finalises is
+    unwound through C++ code that cannot be unwound (ros2/rclpy#1484). A robot aborted so after
+    a clean Ctrl-C once in CI (2026-12-16); test_node_main.py reproduces it. An exception the
+    block does not handle is printed as usual and ends the process with 1.
+
     Attributes:
         code: The process's exit code, once the block has ended (the body may set it).
         node: The node, once built.
@@ -320,16 +332,27 @@ class NodeMain:
             the spin is interrupted; returns the exit code.
     """
 
-    def __init__(self, name: str, args: Sequence[str] | None) -> None:
+    def __init__(self, name: str, args: Sequence[str] | None,
+                 exit_at_end: bool | None = None) -> None:
         """Install the signal handlers (before `rclpy.init`, see `Interrupts`).
 
         Also faulthandler: should the C layers under rclpy ever crash the process, stderr
         shows every Python thread's stack instead of a bare "Segmentation fault".
+
+        Args:
+            name: The node's name, for its one-line messages.
+            args: The ROS arguments (`None`: the process's).
+            exit_at_end: End the process when the block ends, once everything is cleaned up
+                (see the class docstring); default: when this process is that node (its
+                console script or `python -m`), never when `main` is called by other code.
         """
         if not faulthandler.is_enabled():
             faulthandler.enable()
+        from preference_advice_ros.nodes import this_node
+
         self.name = name
         self.args = args
+        self.exit_at_end = this_node() == name if exit_at_end is None else exit_at_end
         self.interrupts = Interrupts()
         self.code = 0
         self.node: Any = None
@@ -408,10 +431,24 @@ class NodeMain:
             # under them either (a thread inside rclpy then can crash it): exit at once.
             print(f'{self.name}: thread(s) {", ".join(stuck)} did not stop in time; exiting '
                   'without waiting for them', file=sys.stderr)
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os._exit(self.code)
+            _exit_now(self.code)
+        # Only once the node was built: a node that refused while being built is destroyed
+        # by the interpreter (never half-built and left to its participant's lease).
+        if self.exit_at_end and self.node is not None and not (
+                kind is not None and issubclass(kind, SystemExit)):
+            if not handled:
+                traceback.print_exception(kind, error, trace)
+                self.code = 1
+            _exit_now(self.code)
         return handled
+
+
+def _exit_now(code: int) -> None:
+    """End the process with `code` now: flush stdout and stderr, skip the finalisation."""
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    os._exit(code)
 
 
 __all__ = ['CLAIM_CONFIRM_S', 'CLAIM_WAIT_S', 'READ_ONLY', 'SPIN_SLICE_S', 'Interrupts',

@@ -75,7 +75,7 @@ def test_ctrl_c_shuts_every_executor_down_before_the_nodes_go(spawn_python):
     assert process.wait(timeout=30) == 0, process.output
     assert 'helper stopped: True' in process.output, process.output
     assert 'executors shut down at destroy: True' in process.output, process.output
-    assert 'returned 0' in process.output  # the normal path: main returns
+    assert 'returned 0' in process.output  # not the node's own process (-c): main returns
     assert 'did not stop in time' not in process.output
 
 
@@ -106,3 +106,63 @@ def test_ctrl_c_while_a_node_is_still_importing_ends_it_quietly(spawn_python, tm
     process.popen.send_signal(signal.SIGINT)
     assert process.wait(timeout=30) == 0, process.output
     assert 'Traceback' not in process.output and 'ready' not in process.output, process.output
+
+
+# A node whose process also holds a thread it does not own, inside rclpy calls (a second
+# context spun with short waits, never stopped): a library's thread, for example. Run as the
+# node's own process (EXIT_AT_END=1, what a console script gets), the process ends right after
+# the clean-up. Finalising the interpreter under that thread instead aborted it in 6 of 6 runs
+# by hand (exit 134, "terminate called without an active exception", ros2/rclpy#1484): the
+# robot's abort after a clean Ctrl-C in CI on 2026-12-16.
+STRANGER = textwrap.dedent("""
+    import os, sys, threading
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.signals import SignalHandlerOptions
+    from preference_advice_ros.nodes.running import NodeMain
+
+    def main():
+        with NodeMain('probe_node', None, exit_at_end=os.environ['EXIT_AT_END'] == '1') as run:
+            node = run.start(lambda: Node('probe_node'))
+            context = Context()
+            rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+            stranger = Node('stranger', context=context, start_parameter_services=False,
+                            enable_rosout=False)
+            executor = SingleThreadedExecutor(context=context)
+            executor.add_node(stranger)
+
+            def spin():
+                while True:
+                    executor.spin_once(timeout_sec=0.0005)
+
+            threading.Thread(target=spin, daemon=True, name='stranger').start()
+            if os.environ.get('FAIL') == '1':
+                raise RuntimeError('a bug in the body')
+            run.executors[0].add_node(node)
+            print('ready', flush=True)
+            run.spin(run.executors[0])
+        print('returned', run.code, flush=True)
+        return run.code
+
+    sys.exit(main())
+""")
+
+
+def test_a_node_process_ends_after_its_clean_up_without_finalising_under_other_threads(
+        spawn_python):
+    process = spawn_python('-c', STRANGER, env={'EXIT_AT_END': '1'})
+    assert process.wait_for_line('ready', 60), process.output
+    process.popen.send_signal(signal.SIGINT)
+    assert process.wait(timeout=30) == 0, process.output
+    assert 'returned' not in process.output  # ended in NodeMain, not by the interpreter
+    assert 'terminate called' not in process.output and 'Fatal' not in process.output
+
+
+def test_a_node_process_that_fails_still_prints_the_traceback_and_exits_1(spawn_python):
+    process = spawn_python('-c', STRANGER, env={'EXIT_AT_END': '1', 'FAIL': '1'})
+    assert process.wait(timeout=60) == 1, process.output
+    assert 'RuntimeError: a bug in the body' in process.output, process.output
+    assert 'Traceback' in process.output and 'Fatal' not in process.output
+
