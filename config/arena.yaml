@@ -40,4 +40,7 @@ arena:
   rays_detect_robots: true        # rays see other robots, rigid (project choice, paper silent); (ref) false: IndividualLearning.m:314-425
   done_robots_act: false          # returned robots stop (notes); (ref) true: ExecutiveSimulation.m:113-114, Robot.m:90-116 (see ArenaConfig)
   carried_item_angle: ahead       # ahead = sector 0 while carrying (notes); (ref) world_x: atan2(0, 0) - heading, IndividualLearning.m:296-304
+  rays_behind_terrain: sense     # a ray away from the terrain reads its hit (paper s4); (ref) blank: the `continue` in IndividualLearning.m getStateVector skips its state, bin 0 rigid
+  wall_range: exact               # a ray hitting only a wall reads the wall's distance (paper s4); (ref) clipped_end: the end point clipped to the arena, IndividualLearning.m getStateVector
+  rays_in_terrain: see_through    # a rugged robot inside the terrain does not see it under itself (project choice, paper silent); (ref) terrain: bin 0 terrain on every ray, IndividualLearning.m getStateVector
   body_shape: cylinder            # pybullet primitive of the round bodies, cylinder or sphere (project choice; world/physics.py)

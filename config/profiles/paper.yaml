@@ -22,3 +22,6 @@ arena:
   rays_detect_robots: true      # silent: other robots are rigid obstacles to the rays (notes)
   done_robots_act: false        # notes: a robot whose item is returned takes no more actions
   carried_item_angle: ahead     # notes: while carrying, the item is at bin 0, sector 0
+  rays_behind_terrain: sense    # s4: every ray reports the first obstacle, terrain or wall it hits
+  wall_range: exact             # s4: the distance to what the ray hits
+  rays_in_terrain: see_through  # silent: the terrain a rugged robot stands on is not an obstacle ahead

@@ -42,3 +42,13 @@ arena:
   done_robots_act: true
   # core/IndividualLearning.m:296-304: carried item at the robot, angle atan2(0, 0) - heading
   carried_item_angle: world_x
+  # core/IndividualLearning.m getStateVector, the ray loop: outside the terrain, a ray whose
+  # direction has a negative dot product with the robot-to-terrain vector hits `continue`,
+  # which skips the wall test and the ray's state entries too: they keep their initial 0
+  # (distance bin 0, rigid), whatever the ray hits
+  rays_behind_terrain: blank
+  # same loop: with no obstacle or terrain hit, the range is |clip(end point) - pose|, end
+  # point = pose + max_dist (cos, sin), clipped to [0, world_width] x [0, world_height]
+  wall_range: clipped_end
+  # same loop: a robot within terrain_size / 2 of the terrain's centre reads range 0, terrain
+  rays_in_terrain: terrain

@@ -124,6 +124,15 @@ DIVERGENCES: tuple[Divergence, ...] = (
     Divergence('carried_item_angle', 'arena.carried_item_angle', 'item angle while carrying: '
                'sector 0 vs atan2(0, 0) - heading', TEAM_CONDITIONS,
                'IndividualLearning.m:296-304'),
+    Divergence('rays_behind_terrain', 'arena.rays_behind_terrain', 'a ray away from the '
+               'terrain reads its hit vs bin 0, rigid (a `continue` skips its state)',
+               TEAM_CONDITIONS, 'IndividualLearning.m getStateVector'),
+    Divergence('wall_range', 'arena.wall_range', 'a ray meeting a wall reads its distance vs '
+               'its end point clipped to the arena', TEAM_CONDITIONS,
+               'IndividualLearning.m getStateVector'),
+    Divergence('rays_in_terrain', 'arena.rays_in_terrain', 'a robot inside the terrain sees '
+               'through it vs bin 0, terrain on every ray', TEAM_CONDITIONS,
+               'IndividualLearning.m getStateVector'),
 )
 
 #: Claims of the paper on transient-stage iterations the study can check: (key, condition

@@ -255,6 +255,11 @@ class ForagingArena:
         ints[_k.S_TERRAIN_BODY] = ph.terrain
         ints[_k.S_ITEMS_VISIBLE] = c.rays_detect_items
         ints[_k.S_ROBOTS_VISIBLE] = c.rays_detect_robots
+        ints[_k.S_RAY_RULES] = (
+            (_k.RAY_BLANK_BEHIND_TERRAIN if c.rays_behind_terrain == 'blank' else 0)
+            | (_k.RAY_WALL_CLIPPED_END if c.wall_range == 'clipped_end' else 0)
+            | (_k.RAY_IN_TERRAIN if c.rays_in_terrain == 'terrain' else 0))
+        ints[_k.S_WALLS_END] = ph.kind.index(next(k for k in ph.kind if k != _physics.WALL))
         for name, slot in (('robots', _k.S_ROBOTS_AT), ('items', _k.S_ITEMS_AT),
                            ('obstacles', _k.S_OBSTACLES_AT), ('rewards', _k.S_REWARDS_AT),
                            ('flags', _k.S_FLAGS_AT), ('actions', _k.S_ACTIONS_AT),

@@ -22,6 +22,12 @@ CARRIED_ITEM_ANGLES = ('ahead', 'world_x')
 """Values of `ArenaConfig.carried_item_angle`."""
 BODY_SHAPES = ('cylinder', 'sphere')
 """Values of `ArenaConfig.body_shape`: the pybullet primitives a round body can be."""
+RAYS_BEHIND_TERRAIN = ('sense', 'blank')
+"""Values of `ArenaConfig.rays_behind_terrain`."""
+WALL_RANGES = ('exact', 'clipped_end')
+"""Values of `ArenaConfig.wall_range`."""
+RAYS_IN_TERRAIN = ('see_through', 'terrain')
+"""Values of `ArenaConfig.rays_in_terrain`."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -123,6 +129,23 @@ class ArenaConfig:
         'ahead', None,
         """The item angle a carrying robot senses: 'ahead' (sector 0; the notes) or 'world_x'
         (RCISL: atan2(0, 0) - heading, the world's +x axis seen from the robot).""")
+    rays_behind_terrain: str = param(
+        'sense', None,
+        """What a ray pointing away from the terrain's centre reads, for a robot outside the
+        terrain: 'sense' (its first hit, as every other ray; the paper) or 'blank' (RCISL,
+        core/IndividualLearning.m getStateVector: a `continue` meant to skip the terrain test
+        also skips the wall test and the ray's state, which keeps its initial bin 0, rigid,
+        whatever the ray hits).""")
+    wall_range: str = param(
+        'exact', None,
+        """The distance a ray that hits only a wall reads: 'exact' (where it meets the wall;
+        the paper) or 'clipped_end' (RCISL: its end point at `sensor_range`, clipped to the
+        arena on each axis, which reads farther than the wall for a slanted ray).""")
+    rays_in_terrain: str = param(
+        'see_through', None,
+        """What the rays of a robot whose centre is within the terrain (a rugged one) read:
+        'see_through' (the terrain under it is not hit; project choice, the paper is silent) or
+        'terrain' (RCISL: bin 0, terrain, on every ray).""")
     body_shape: str = param(
         'cylinder', None,
         """pybullet primitive of the round bodies the rays hit: 'cylinder' or 'sphere' (project
@@ -163,6 +186,8 @@ class ArenaConfig:
                 raise ValueError(f'ArenaConfig.{name} must be true or false, '
                                  f'got {getattr(self, name)!r}')
         for name, choices in (('carried_item_angle', CARRIED_ITEM_ANGLES),
+                              ('rays_behind_terrain', RAYS_BEHIND_TERRAIN),
+                              ('wall_range', WALL_RANGES), ('rays_in_terrain', RAYS_IN_TERRAIN),
                               ('body_shape', BODY_SHAPES)):
             if getattr(self, name) not in choices:
                 raise ValueError(f'ArenaConfig.{name} must be one of {choices}, '

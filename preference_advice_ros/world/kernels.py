@@ -51,8 +51,13 @@ that robot's first hits: Bullet's ray-disc hits are within 2.5 cm of the exact c
 # ints[S_*]: the arena's integer parameters and where each view starts
 (S_N, S_BINS, S_SECTORS, S_RAYS, S_OBSTACLES, S_ZONE_ROBOTS_BLOCK, S_DONE_ROBOTS_ACT,
  S_CARRIED_AHEAD, S_ITEM_BODY0, S_ROBOT_BODY0, S_TERRAIN_BODY, S_ITEMS_VISIBLE,
- S_ROBOTS_VISIBLE, S_ROBOTS_AT, S_ITEMS_AT, S_OBSTACLES_AT, S_REWARDS_AT, S_FLAGS_AT,
- S_ACTIONS_AT, S_STATES_AT, S_COUNT) = range(21)
+ S_ROBOTS_VISIBLE, S_RAY_RULES, S_WALLS_END, S_ROBOTS_AT, S_ITEMS_AT, S_OBSTACLES_AT,
+ S_REWARDS_AT, S_FLAGS_AT, S_ACTIONS_AT, S_STATES_AT, S_COUNT) = range(23)
+# ints[S_RAY_RULES]: bits of the authors' code's ray rules (config.py documents each); bodies
+# below ints[S_WALLS_END] are the walls.
+RAY_BLANK_BEHIND_TERRAIN = 1
+RAY_WALL_CLIPPED_END = 2
+RAY_IN_TERRAIN = 4
 
 
 def layout(n: int, obstacle_count: int, ray_count: int) -> tuple[dict[str, int], int, int]:
@@ -410,6 +415,52 @@ def _sector(dx: float, dy: float, h: float, world: np.ndarray, last: int) -> int
 
 
 @njit(cache=True)
+def _rcisl_rays(code: int, i: int, x: float, y: float, h: float, seen: np.ndarray,
+                world: np.ndarray, ints: np.ndarray, rules: int) -> int:
+    """`code` with robot i's rays appended under the authors' ray rules (`rules`' bits).
+
+    core/IndividualLearning.m getStateVector (RCISL): a robot whose centre is within the
+    terrain reads (bin 0, terrain) on every ray (RAY_IN_TERRAIN); outside it, a ray pointing
+    away from the terrain's centre (negative dot product) is skipped by a `continue` that also
+    skips writing its state, which keeps its initial (bin 0, rigid), whatever the ray hits
+    (RAY_BLANK_BEHIND_TERRAIN); a ray that hits no body but a wall reads the distance to its
+    end point clipped to the arena, not to the wall (RAY_WALL_CLIPPED_END).
+    """
+    d_bins = ints[S_BINS]
+    last = d_bins - 1
+    radix = d_bins * 2
+    terrain = ints[S_TERRAIN_BODY]
+    walls_end = ints[S_WALLS_END]
+    reach = world[G_RANGE]
+    size = world[G_SIZE]
+    rox = world[G_TERRAIN_X] - x
+    roy = world[G_TERRAIN_Y] - y
+    inside = (rules & RAY_IN_TERRAIN) != 0 and hypot(rox, roy) <= world[G_TERRAIN_R]
+    for k in range(ints[S_RAYS]):
+        if inside:
+            code = code * radix + 1
+            continue
+        angle = h + world[G_OFFSETS + k]
+        ux = math.cos(angle)
+        uy = math.sin(angle)
+        if (rules & RAY_BLANK_BEHIND_TERRAIN) != 0 and rox * ux + roy * uy < 0.0:
+            code = code * radix
+            continue
+        body = seen[i, k, 0]
+        if (rules & RAY_WALL_CLIPPED_END) != 0 and body < walls_end:  # a wall or nothing
+            ex = min(size, max(0.0, x + reach * ux))
+            ey = min(size, max(0.0, y + reach * uy))
+            b = int(hypot(ex - x, ey - y) * world[G_BINS_PER_M])
+            code = code * radix + (b if b < last else last) * 2
+        elif body < 0.0:
+            code = code * radix + last * 2
+        else:
+            b = int(seen[i, k, 1] * d_bins)
+            code = code * radix + (b if b < last else last) * 2 + (1 if body == terrain else 0)
+    return code
+
+
+@njit(cache=True)
 def sense(hits: np.ndarray, world: np.ndarray, ints: np.ndarray, seen: np.ndarray) -> int:
     """Encode the state of every robot with an action from its rays' first hits.
 
@@ -437,6 +488,7 @@ def sense(hits: np.ndarray, world: np.ndarray, ints: np.ndarray, seen: np.ndarra
     zy = world[G_ZONE_Y]
     terrain = ints[S_TERRAIN_BODY]
     look_through = ints[S_ITEMS_VISIBLE] != 0
+    rules = ints[S_RAY_RULES]
     fractions = hits.shape[0] // 2
     recast = 0
     for i in range(robots.shape[0]):
@@ -475,6 +527,9 @@ def sense(hits: np.ndarray, world: np.ndarray, ints: np.ndarray, seen: np.ndarra
             code = _distance_bin(hypot(dx, dy), world, last) * sectors + _sector(
                 dx, dy, h, world, last_sector)
         code = (code * d_bins + goal_bin) * sectors + goal_sector
+        if rules != 0:
+            states[i] = _rcisl_rays(code, i, x, y, h, seen, world, ints, rules)
+            continue
         for k in range(n_rays):
             body = seen[i, k, 0]
             if body < 0.0:

@@ -17,7 +17,8 @@ from preference_advice_ros.world.arena import ROBOT_TYPES, ForagingArena
 from preference_advice_ros.world.config import ArenaConfig
 out = []
 for options in ({}, {'done_robots_act': True, 'carried_item_angle': 'world_x',
-                     'rays_detect_robots': False}):
+                     'rays_detect_robots': False, 'rays_behind_terrain': 'blank',
+                     'wall_range': 'clipped_end', 'rays_in_terrain': 'terrain'}):
     with ForagingArena(list(ROBOT_TYPES), ArenaConfig(**options)) as arena:
         rng = np.random.default_rng(3)
         for seed in (11, 12):

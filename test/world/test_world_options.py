@@ -73,11 +73,17 @@ def test_invisibility_changes_only_ray_readings(make_arena, option):
     """Same seed and actions: poses and rewards equal, states differ only in the rays."""
     seen = _trajectory(make_arena(list(ROBOT_TYPES)), 5)
     blind = _trajectory(make_arena(list(ROBOT_TYPES), ArenaConfig(**{option: False})), 5)
-    assert len(seen) == len(blind)
-    assert [s[1:] for s in seen[1:]] == [b[1:] for b in blind[1:]]  # rewards and poses
+    _assert_only_rays_differ(seen, blind)
+
+
+def _assert_only_rays_differ(plain, other):
+    """Two trajectories of the same seed and actions: equal rewards and poses, and states
+    that differ somewhere, but only in the rays."""
+    assert len(plain) == len(other)
+    assert [s[1:] for s in plain[1:]] == [o[1:] for o in other[1:]]  # rewards and poses
     differ = 0
-    for s, b in zip(seen[1:], blind[1:], strict=True):
-        for a, c in zip(s[0], b[0], strict=True):
+    for s, o in zip(plain[1:], other[1:], strict=True):
+        for a, c in zip(s[0], o[0], strict=True):
             assert decode(a)[:4] == decode(c)[:4]
             differ += a != c
     assert differ > 0
@@ -180,6 +186,105 @@ def test_carried_item_angle_only_while_carrying(make_arena):
     assert ahead.states == world_x.states
 
 
+# ---------------------------------------------------------------- RCISL's ray rules
+
+def _ray_scene(config, robot, obstacles=(), types=('S-NR',)):
+    from preference_advice_ros.world.arena import ForagingArena
+
+    arena = ForagingArena(list(types), config)
+    scene(arena, [robot], items=[(9.0, 1.0)], obstacles=obstacles, zone=(8.0, 2.0))
+    return arena
+
+
+def test_rays_behind_terrain_blank_reads_bin_0_rigid_whatever_is_hit():
+    # Facing away from the terrain (centre (5, 5)), an obstacle edge 0.7 m ahead.
+    robot, obstacles = (3.0, 8.5, PI), [(1.8, 8.5)]
+    sensed = _ray_scene(ArenaConfig(), robot, obstacles)
+    blank = _ray_scene(ArenaConfig(rays_behind_terrain='blank'), robot, obstacles)
+    try:
+        assert _rays(sensed)[1] == (1, RIGID)
+        assert _rays(blank) == ((0, RIGID),) * 3  # every ray points away from the terrain
+        assert decode(sensed.states[0])[:4] == decode(blank.states[0])[:4]
+    finally:
+        sensed.close()
+        blank.close()
+
+
+def test_rays_behind_terrain_blank_leaves_rays_towards_the_terrain_alone():
+    robot = (3.0, 8.5, -PI / 4)  # towards the terrain: all three rays' dot products > 0
+    sensed = _ray_scene(ArenaConfig(), robot)
+    blank = _ray_scene(ArenaConfig(rays_behind_terrain='blank'), robot)
+    try:
+        assert sensed.states == blank.states
+        assert _rays(sensed) != ((0, RIGID),) * 3
+    finally:
+        sensed.close()
+        blank.close()
+
+
+@pytest.mark.parametrize('heading', [PI / 4, PI / 2, 3 * PI / 4])
+def test_wall_range_clipped_end_reads_the_clipped_end_point(heading):
+    x, y = 2.0, 9.5  # 0.5 m below the top wall, far from obstacles and terrain
+    exact = _ray_scene(ArenaConfig(), (x, y, heading))
+    clipped = _ray_scene(ArenaConfig(wall_range='clipped_end'), (x, y, heading))
+    try:
+        offsets = [(k - 1) * PI / 10 for k in range(3)]
+        expected = []
+        for offset in offsets:
+            ux, uy = math.cos(heading + offset), math.sin(heading + offset)
+            ex, ey = min(10.0, max(0.0, x + 2 * ux)), min(10.0, max(0.0, y + 2 * uy))
+            expected.append((min(4, int(math.hypot(ex - x, ey - y) * 2.5)), RIGID))
+        wall = [(min(4, int((10.0 - y) / math.sin(heading + o) * 2.5)), RIGID)
+                for o in offsets]
+        assert list(_rays(clipped)) == expected
+        assert list(_rays(exact)) == wall
+        if heading != PI / 2:
+            assert _rays(clipped) != _rays(exact)  # a slanted ray reads farther
+    finally:
+        exact.close()
+        clipped.close()
+
+
+def test_wall_range_clipped_end_keeps_obstacle_hits():
+    robot, obstacles = (2.0, 8.5, 0.0), [(3.8, 8.5)]
+    exact = _ray_scene(ArenaConfig(), robot, obstacles)
+    clipped = _ray_scene(ArenaConfig(wall_range='clipped_end'), robot, obstacles)
+    try:
+        assert _rays(exact)[1] == _rays(clipped)[1] == (3, RIGID)
+    finally:
+        exact.close()
+        clipped.close()
+
+
+def test_rays_in_terrain_reads_bin_0_terrain_on_every_ray():
+    from preference_advice_ros.world.state import TERRAIN
+
+    robot = (5.5, 5.0, 0.3)  # a rugged robot within the terrain (centre (5, 5), radius 2)
+    through = _ray_scene(ArenaConfig(), robot, types=('S-R',))
+    inside = _ray_scene(ArenaConfig(rays_in_terrain='terrain'), robot, types=('S-R',))
+    outside = _ray_scene(ArenaConfig(rays_in_terrain='terrain'), (2.0, 8.5, 0.0),
+                         types=('S-R',))
+    plain_outside = _ray_scene(ArenaConfig(), (2.0, 8.5, 0.0), types=('S-R',))
+    try:
+        assert _rays(inside) == ((0, TERRAIN),) * 3
+        assert all(ray[1] == RIGID for ray in _rays(through))
+        assert outside.states == plain_outside.states
+    finally:
+        for arena in (through, inside, outside, plain_outside):
+            arena.close()
+
+
+@pytest.mark.parametrize('option', [{'rays_behind_terrain': 'blank'},
+                                    {'wall_range': 'clipped_end'},
+                                    {'rays_in_terrain': 'terrain'}])
+def test_ray_rules_change_only_ray_readings(make_arena, option):
+    """Same seed and actions: poses and rewards equal, states differ only in the rays."""
+    # 1,500 random steps: the rugged robots enter the terrain in every seed tried (5-11).
+    plain = _trajectory(make_arena(list(ROBOT_TYPES)), 5, steps=1500)
+    ruled = _trajectory(make_arena(list(ROBOT_TYPES), ArenaConfig(**option)), 5, steps=1500)
+    _assert_only_rays_differ(plain, ruled)
+
+
 # ---------------------------------------------------------------- body shape
 
 def test_sphere_bodies_sense_the_same_discs(make_arena):
@@ -200,6 +305,9 @@ def test_sphere_bodies_sense_the_same_discs(make_arena):
     ({'done_robots_act': None}, 'done_robots_act'),
     ({'carried_item_angle': 'behind'}, 'carried_item_angle'),
     ({'body_shape': 'box'}, 'body_shape'),
+    ({'rays_behind_terrain': 'skip'}, 'rays_behind_terrain'),
+    ({'wall_range': True}, 'wall_range'),
+    ({'rays_in_terrain': 'see through'}, 'rays_in_terrain'),
 ])
 def test_bad_option_values_are_named(mapping, word):
     with pytest.raises(ValueError, match=word):
