@@ -117,6 +117,14 @@ def read_claims(folder: Path) -> tuple[str, list[dict[str, str]]]:
         return profile, list(csv.DictReader(handle))
 
 
+def claim_part(part: str) -> tuple[int, int, str]:
+    """Sort key of one dot-separated part of a claim id: numbers in order, then words.
+
+    Experiment 7's ids mix both at one depth (`7.single.1`, `7.single.none`).
+    """
+    return (0, int(part), '') if part.isdigit() else (1, 0, part)
+
+
 def claims_table(folders: Sequence[Path], readme_dir: Path) -> str:
     """Markdown: every claim's verdict under each folder's profile, side by side."""
     columns = [(folder, *read_claims(folder)) for folder in folders]
@@ -130,7 +138,7 @@ def claims_table(folders: Sequence[Path], readme_dir: Path) -> str:
                 order.append(key)
                 text[key] = (row['figure'], row['statement'])
             verdicts[(folder, *key)] = row['verdict']
-    order.sort(key=lambda k: (k[0], [int(p) if p.isdigit() else p for p in k[1].split('.')]))
+    order.sort(key=lambda k: (k[0], [claim_part(p) for p in k[1].split('.')]))
     lines = []
     for folder, profile, rows in columns:
         held = sum(r['holds'] == '1' for r in rows)

@@ -92,6 +92,21 @@ def test_the_readme_table_puts_every_profile_side_by_side(tmp_path):
     assert rows[0].endswith('| **holds** | not run |')
 
 
+def test_claim_ids_mixing_numbers_and_words_at_one_depth_sort(tmp_path):
+    # Experiment 7's ids: `7.single.none` beside `7.single.1` (it once raised TypeError).
+    ids = ['7.single.none', '7.single.2', '7.single.1.pa', '7.single.1', '7.team.1', '6.1']
+    claims = [dict(CLAIMS[0], experiment=i.split('.')[0], claim=i) for i in ids]
+    docs = tmp_path / 'docs' / 'results'
+    publish.publish(_suite(tmp_path / 'a', 'rcisl', claims), docs / 'rcisl')
+    readme = tmp_path / 'README.md'
+    readme.write_text(f'{publish.BEGIN}\n{publish.END}\n')
+    assert publish.main(['--readme', '--results', str(docs), '--readme-file', str(readme)]) == 0
+    rows = [line.split(' | ')[0][2:] for line in readme.read_text().splitlines()
+            if line.startswith(('| 6.', '| 7.'))]
+    assert rows == ['6.1', '7.single.1', '7.single.1.pa', '7.single.2', '7.single.none',
+                    '7.team.1']
+
+
 def test_the_readme_without_markers_is_refused_and_left_alone(tmp_path, capsys):
     docs = tmp_path / 'docs'
     publish.publish(_suite(tmp_path / 'a', 'paper', CLAIMS), docs / 'paper')
