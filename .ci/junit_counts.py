@@ -1,9 +1,13 @@
 """Count the tests that ran in a JUnit report: all of them, and those marked `ros`.
 
-    python .ci/junit_counts.py build/ci/junit.xml    # prints: <ran> <ros_ran>
+    python .ci/junit_counts.py build/ci/junit.xml           # prints: <ran> <ros_ran>
+    python .ci/junit_counts.py --times build/ci/junit.xml   # seconds per test folder
 
 A test ran when it has no <skipped> element; test/conftest.py records the `ros` mark as the
-testcase property marker=ros. .ci/run fails when either count is 0.
+testcase property marker=ros. .ci/run fails when either count is 0. `--times` sums each
+test's time (set-up, call and tear-down, as pytest reports it) by its folder under test/ (the
+files directly in test/ are `top`), so a speed pass can compare the suite folder by folder.
+With pytest-xdist the sums are worker-seconds: their total exceeds the wall time.
 """
 
 from __future__ import annotations
@@ -24,5 +28,21 @@ def counts(path: str) -> tuple[int, int]:
     return ran, ros
 
 
+def folder_seconds(path: str) -> dict[str, float]:
+    """Seconds of the tests in the JUnit report at `path`, summed per folder under test/."""
+    seconds: dict[str, float] = {}
+    for case in ET.parse(path).getroot().iter('testcase'):
+        # classname is the module's dotted path, e.g. test.ros.test_team (or with a class).
+        parts = case.get('classname', '').split('.')
+        folder = parts[1] if len(parts) > 2 and not parts[1].startswith('test_') else 'top'
+        seconds[folder] = seconds.get(folder, 0.0) + float(case.get('time') or 0.0)
+    return dict(sorted(seconds.items(), key=lambda item: -item[1]))
+
+
 if __name__ == '__main__':
-    print(*counts(sys.argv[1]))
+    if sys.argv[1] == '--times':
+        times = folder_seconds(sys.argv[2])
+        print(', '.join(f'{name} {value:.0f} s' for name, value in times.items())
+              + f' (total {sum(times.values()):.0f} worker-seconds)')
+    else:
+        print(*counts(sys.argv[1]))

@@ -101,3 +101,16 @@ def test_ci_counts_the_ros_tests_that_ran(tmp_path):
     _write(tmp_path, {'test_mixed.py': 'def test_plain():\n    pass\n'})
     _pytest(tmp_path, False, f'--junitxml={report}', '-o', 'junit_family=xunit1')
     assert junit_counts.counts(str(report)) == (1, 0)  # .ci/run fails on this
+
+
+def test_ci_sums_test_time_by_folder(tmp_path):
+    report = tmp_path / 'junit.xml'
+    report.write_text(
+        '<testsuites><testsuite name="pytest">'
+        '<testcase classname="test.ros.test_team" name="a" time="2.5"/>'
+        '<testcase classname="test.ros.test_team.TestStop" name="b" time="1.0"/>'
+        '<testcase classname="test.core.test_core_learner" name="c" time="0.25"/>'
+        '<testcase classname="test.test_strict_ci" name="d" time="4"/>'
+        '<testcase classname="test.test_strict_ci.TestProbe" name="e" time="1"/>'
+        '</testsuite></testsuites>')
+    assert junit_counts.folder_seconds(str(report)) == {'top': 5.0, 'ros': 3.5, 'core': 0.25}
