@@ -129,14 +129,19 @@ def claims_table(folders: Sequence[Path], readme_dir: Path) -> str:
     """Markdown: every claim's verdict under each folder's profile, side by side."""
     columns = [(folder, *read_claims(folder)) for folder in folders]
     order: list[tuple[int, str]] = []
-    text: dict[tuple[int, str], tuple[str, str]] = {}
+    figures: dict[tuple[int, str], str] = {}
+    # Some statements are written from the data (experiment 7 names the best baseline at
+    # each budget), so one claim id can test different statements under two profiles.
+    statements: dict[tuple[int, str], dict[str, str]] = {}
     verdicts: dict[tuple[Path, int, str], str] = {}
-    for folder, _, rows in columns:
+    for folder, profile, rows in columns:
         for row in rows:
             key = (int(row['experiment']), row['claim'])
-            if key not in text:
+            if key not in figures:
                 order.append(key)
-                text[key] = (row['figure'], row['statement'])
+                figures[key] = row['figure']
+                statements[key] = {}
+            statements[key][profile] = row['statement']
             verdicts[(folder, *key)] = row['verdict']
     order.sort(key=lambda k: (k[0], [claim_part(p) for p in k[1].split('.')]))
     lines = []
@@ -149,11 +154,16 @@ def claims_table(folders: Sequence[Path], readme_dir: Path) -> str:
               + ' | '.join(f'`{p}`' for _, p, _ in columns) + ' |',
               '|---|---|---|' + '---|' * len(columns)]
     for key in order:
-        figure, statement = text[key]
+        by_profile = statements[key]
+        if len(set(by_profile.values())) == 1:
+            statement = next(iter(by_profile.values()))
+        else:
+            statement = '<br>'.join(f'`{p}`: {s}' for p, s in by_profile.items())
         cells = [verdicts.get((folder, *key), 'not run') for folder, _, _ in columns]
         cells = [f'**{c}**' if c == 'holds' else c for c in cells]
         statement = statement.replace('|', '\\|')
-        lines.append(f'| {key[1]} | {figure} | {statement} | ' + ' | '.join(cells) + ' |')
+        lines.append(f'| {key[1]} | {figures[key]} | {statement} | ' + ' | '.join(cells)
+                     + ' |')
     return '\n'.join(lines)
 
 

@@ -138,3 +138,19 @@ def test_a_finished_study_is_published_and_an_unfinished_one_refused(tmp_path, c
     assert 'is not a finished study: no divergences.png' in capsys.readouterr().err
     assert not (tmp_path / 'other').exists()
     assert publish.published_folders(tmp_path / 'docs') == []  # not a claims table column
+
+
+def test_a_claim_whose_statement_differs_by_profile_shows_each_profiles(tmp_path):
+    # Experiment 7 names the best baseline from the data: one id, two statements.
+    docs = tmp_path / 'docs' / 'results'
+    publish.publish(_suite(tmp_path / 'a', 'paper', CLAIMS), docs / 'paper')
+    other = [dict(CLAIMS[0], statement='E is best'), *CLAIMS[1:]]
+    publish.publish(_suite(tmp_path / 'b', 'rcisl', other), docs / 'rcisl')
+    readme = tmp_path / 'README.md'
+    readme.write_text(f'{publish.BEGIN}\n{publish.END}\n')
+    assert publish.main(['--readme', '--results', str(docs), '--readme-file', str(readme)]) == 0
+    rows = {line.split(' | ')[0][2:]: line for line in readme.read_text().splitlines()
+            if line.startswith('| 1.')}
+    assert rows['1.2'] == ('| 1.2 | Fig. 2a | `paper`: A \\| B<br>`rcisl`: E is best | '
+                           'does not hold | does not hold |')
+    assert rows['1.1'] == '| 1.1 | Fig. 2a | D | **holds** | **holds** |'  # same: said once
