@@ -93,7 +93,9 @@ def _arena_kernels_compiled() -> None:
     """
     if os.environ.get(NO_WARMUP_ENV):
         return
-    warm_kernels.warm()
+    # pytest-xdist's workers start at different parts, each under its lock (warm_kernels.py).
+    warm_kernels.warm(warm_kernels.parts_for_worker(os.environ.get('PYTEST_XDIST_WORKER')),
+                      REPO / 'build' / 'warm-locks')
 
 
 @pytest.fixture(autouse=True)

@@ -99,3 +99,25 @@ def test_installed_package_runs_from_the_install_tree_with_its_share_config(
     module, config = where.stdout.split()
     assert Path(module).is_relative_to(site), where.stdout + where.stderr
     assert Path(config) == prefix / 'share' / 'preference_advice_ros' / 'config'
+
+
+def test_the_install_tree_gets_the_numba_caches_of_identical_modules_only(tmp_path):
+    from ros_user import seed_install_caches
+
+    source = tmp_path / 'src' / 'preference_advice_ros'
+    target = (tmp_path / 'install' / 'preference_advice_ros' / 'lib' / PY / 'site-packages'
+              / 'preference_advice_ros')
+    for folder in (source / 'world', target / 'world'):
+        folder.mkdir(parents=True)
+    for name, theirs in (('kernels.py', 'x = 1\n'), ('arena.py', 'y = 3\n')):
+        (source / 'world' / name).write_text('x = 1\n' if name == 'kernels.py' else 'y = 2\n')
+        (target / 'world' / name).write_text(theirs)
+    caches = source / 'world' / '__pycache__'
+    caches.mkdir()
+    for name in ('kernels.step-299.py311.nbi', 'kernels.step-299.py311.1.nbc',
+                 'arena.f-1.py311.nbi', 'kernels.cpython-311.pyc'):
+        (caches / name).write_bytes(name.encode())
+    assert seed_install_caches(tmp_path / 'install', source) == 2
+    got = sorted(p.name for p in (target / 'world' / '__pycache__').iterdir())
+    assert got == ['kernels.step-299.py311.1.nbc', 'kernels.step-299.py311.nbi']
+    assert (target / 'world' / '__pycache__' / got[1]).read_bytes() == got[1].encode()

@@ -22,6 +22,7 @@ import os
 import random
 import re
 import shlex
+import shutil
 import signal
 import subprocess
 import sys
@@ -146,12 +147,34 @@ def _warm_install(install: Path, stamp: Path, key: str) -> None:
     """
     if stamp.is_file() and stamp.read_text() == key:
         return
+    seed_install_caches(install)
     result = subprocess.run([str(VENV / 'bin' / 'python'), str(REPO / 'test' / 'warm_kernels.py')],
                             env=user_env(install, 0), capture_output=True, text=True,
                             timeout=600)
     assert result.returncode == 0, f'warming the install tree failed:\n{result.stderr}'
     assert result.stdout.strip().startswith(str(install)), result.stdout  # the install's copy
     stamp.write_text(key)
+
+
+def seed_install_caches(install: Path, source: Path = REPO / 'preference_advice_ros') -> int:
+    """Copy the repository's numba caches into the install tree's copies; return the count.
+
+    numba (0.68) keys a cache on the SHA-256 of its module's bytes and each function's
+    bytecode, not on the path: where colcon's copy of a module has the module's bytes, the
+    repository's cache (made by the suite's warm-up) loads there instead of compiling again.
+    Anything else is left to numba, which compiles as before.
+    """
+    copied = 0
+    for target in install.glob('preference_advice_ros/lib/python*/site-packages/'
+                               'preference_advice_ros'):
+        for cache in sorted(source.rglob('__pycache__/*.nb[ic]')):
+            module = cache.parent.parent / (cache.name.split('.', 1)[0] + '.py')
+            copy = target / module.relative_to(source)
+            if module.is_file() and copy.is_file() and module.read_bytes() == copy.read_bytes():
+                (copy.parent / '__pycache__').mkdir(exist_ok=True)
+                shutil.copy2(cache, copy.parent / '__pycache__' / cache.name)
+                copied += 1
+    return copied
 
 
 def user_env(install: Path, domain: int, *, discovery: str = 'LOCALHOST') -> dict[str, str]:
