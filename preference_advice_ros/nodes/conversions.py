@@ -80,6 +80,18 @@ def fill_step_response(response: StepWorld.Response, result, metrics) -> StepWor
     return response
 
 
+def arena_state_qos():  # noqa: ANN201 - rclpy's QoSProfile, imported here only
+    """world/arena_state's QoS: reliable, the last 10 kept for subscribers that join late.
+
+    A viewer started after a reset (or whose match with the world completes after it) gets
+    the arena as it is, not nothing until the next step. Subscribers asking for the default,
+    volatile durability are served as before.
+    """
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+
+    return QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
 def arena_state_message(run: int, iteration: int, robot_types: Sequence[str],
                         snapshot) -> ArenaState:  # noqa: ANN001
     """The arena's poses, items, layout and rays from `ForagingArena.snapshot()`."""

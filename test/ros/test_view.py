@@ -129,6 +129,25 @@ def test_view_records_a_world_started_node_by_node(spawn_python, graph, tmp_path
     assert 'advice_events of 0 robots' in watcher.output  # a world alone: no robots' advice
 
 
+def test_a_view_started_after_the_reset_draws_the_arena_as_it_is(spawn_python, graph, tmp_path):
+    # world/arena_state keeps its last samples for late subscribers (transient local): the
+    # view needs no new step to show the arena, and no match race can lose the reset.
+    from preference_advice_interfaces.srv import ResetWorld
+
+    from preference_advice_ros.ros_backend.processes import ros_args
+
+    world = spawn_python('-m', 'preference_advice_ros.nodes.world_node',
+                         *ros_args('/late', {'robot_types': ['S-NR']}))
+    world.wait_for_line('world ready', 60)
+    graph.call(ResetWorld, '/late/world/reset', ResetWorld.Request(seed=4, run=2), 10,
+               attempts=3)
+    pngs = tmp_path / 'frames'
+    watcher = spawn_python('-m', 'preference_advice_ros.cli', 'view', '--prefix', '/late',
+                           '--png-every', '1', str(pngs), '--frames', '1', '--timeout', '60')
+    assert watcher.wait(timeout=90) == 0, watcher.output
+    assert sorted(p.name for p in pngs.iterdir()) == ['run0003_iter000000.png']
+
+
 @pytest.mark.parametrize('display', ['', ':99'])  # unset, and a display nobody serves
 def test_view_without_a_display_says_how_to_record(spawn_python, display):
     process = spawn_python('-m', 'preference_advice_ros.cli', 'view',
