@@ -10,9 +10,15 @@ from collections.abc import Sequence
 
 from preference_advice_interfaces.msg import AdviceEvent, ArenaState, PreferenceVector, RunMetrics
 from preference_advice_interfaces.srv import EndRun, RequestAdvice, StepWorld
+from rclpy.qos import DurabilityPolicy, QoSProfile
 
 from preference_advice_ros.core.interfaces import Advice
 from preference_advice_ros.nodes.validation import AdviceReply
+
+#: world/arena_state's QoS, the world's and the view's: reliable, the last 10 kept for
+#: subscribers that join late, so a view started after a reset (or whose match with the world
+#: completes after it) draws the arena as it is. Volatile subscribers are served as before.
+ARENA_STATE_QOS = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 #: The action sent for a robot that is done and takes no action (StepWorld.srv).
 NO_ACTION = -1
@@ -78,18 +84,6 @@ def fill_step_response(response: StepWorld.Response, result, metrics) -> StepWor
     response.effort = [int(e) for e in metrics.effort]
     response.total_reward = [float(r) for r in metrics.reward]
     return response
-
-
-def arena_state_qos():  # noqa: ANN201 - rclpy's QoSProfile, imported here only
-    """world/arena_state's QoS: reliable, the last 10 kept for subscribers that join late.
-
-    A viewer started after a reset (or whose match with the world completes after it) gets
-    the arena as it is, not nothing until the next step. Subscribers asking for the default,
-    volatile durability are served as before.
-    """
-    from rclpy.qos import DurabilityPolicy, QoSProfile
-
-    return QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def arena_state_message(run: int, iteration: int, robot_types: Sequence[str],

@@ -94,7 +94,7 @@ class WorldNode(Node):
         if error:
             raise ParameterError(self.get_fully_qualified_name(), 'robot_types', error)
         self._state_pub = self.create_publisher(ArenaState, 'world/arena_state',
-                                                conversions.arena_state_qos())
+                                                conversions.ARENA_STATE_QOS)
         self.create_service(ConfigureWorld, 'world/configure', self._on_configure)
         self.create_service(ResetWorld, 'world/reset', self._on_reset)
         self.create_service(StepWorld, 'world/step', self._on_step)

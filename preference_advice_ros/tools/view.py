@@ -158,12 +158,12 @@ class Viewer:
         self.trails: list[list[tuple[float, float]]] = []
         self._run = None
         self._subscribed: set[str] = set()
-        from preference_advice_ros.nodes.conversions import arena_state_qos
+        from preference_advice_ros.nodes.conversions import ARENA_STATE_QOS
 
         # Transient local: the arena as it is now, even when the world published it before
         # this subscription matched (a reset before the view joined).
         node.create_subscription(ArenaState, f'{self.prefix}/world/arena_state',
-                                 self._on_state, arena_state_qos())
+                                 self._on_state, ARENA_STATE_QOS)
         node.create_timer(DISCOVER_S, self.discover)
         self.discover()
 
