@@ -18,9 +18,12 @@ starts.
 """
 
 import os
+import shutil
 import signal
+import tempfile
 import threading
 import time
+from pathlib import Path
 
 import yaml
 from ament_index_python.packages import get_package_share_directory
@@ -31,7 +34,7 @@ from launch.actions import (
     RegisterEventHandler,
     Shutdown,
 )
-from launch.event_handlers import OnProcessExit, OnProcessStart
+from launch.event_handlers import OnProcessExit, OnProcessStart, OnShutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
@@ -111,6 +114,28 @@ def _coordinator_done(event, context):  # noqa: ANN001, ANN202 - launch API
     return Shutdown(reason='experiments done')
 
 
+class _ParameterFiles:
+    """The launch's own parameter files, in one temporary folder removed when it ends.
+
+    launch_ros writes a dict of parameters to a temporary file it never removes (one
+    /tmp/launch_params_* per node and launch). A path is passed on as it is, so the values
+    go to files here; they must outlive every respawn, so they go when the launch shuts down.
+    """
+
+    def __init__(self) -> None:
+        self.folder = Path(tempfile.mkdtemp(prefix='preference_advice_launch_'))
+
+    def write(self, name: str, values: dict) -> Path:
+        """A parameter file giving `values` to the node of this process ('/**')."""
+        path = self.folder / f'{name}.yaml'
+        plain = {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
+        path.write_text(yaml.safe_dump({'/**': {'ros__parameters': plain}}), encoding='utf-8')
+        return path
+
+    def remove(self, event, context):  # noqa: ANN001, ANN201, ARG002 - launch API
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+
 def _team(context):  # noqa: ANN001, ANN202 - launch API
     """Build the team's nodes from the launch arguments."""
     def arg(name: str) -> str:
@@ -137,17 +162,27 @@ def _team(context):  # noqa: ANN001, ANN202 - launch API
     arena = {k: v for k, v in changed.items() if k.startswith('arena.')}
     common = {'output': 'screen', 'respawn': respawn_max > 0, 'respawn_delay': delay,
               'respawn_max_retries': respawn_max}
+    experiments = [int(e) for e in arg('exp').replace(',', ' ').split()]
+    coordinator_values = {
+        'experiments': experiments, 'runs': int(arg('runs')), 'trials': int(arg('trials')),
+        'seed': int(arg('seed')), 'max_iterations': int(arg('max_iterations')),
+        'out': os.path.abspath(os.path.expanduser(arg('out'))),  # from where launch started
+        'profile': profile, 'set': sets or ['']}
+    # Every argument is read: from here on nothing raises before the files' clean-up is set.
+    files = _ParameterFiles()
+    actions = [RegisterEventHandler(OnShutdown(on_shutdown=files.remove))]
     nodes = [Node(package=PACKAGE, executable='world_node', name='world_node',
                   parameters=[os.path.join(config, 'world_node.yaml'), team_file,
-                              {'robot_types': robots, **arena}], **common)]
+                              files.write('world_node', {'robot_types': robots, **arena})],
+                  **common)]
     for i, robot_type in enumerate(robots):
         nodes.append(Node(
             package=PACKAGE, executable='robot_node', name='robot_node',
             namespace=f'robot_{i}',
             parameters=[os.path.join(config, 'robot_node.yaml'), team_file,
-                        {'robot_id': i, 'robot_type': robot_type,
-                         'team_size': len(robots), **learning}], **common))
-    actions = []
+                        files.write(f'robot_{i}', {'robot_id': i, 'robot_type': robot_type,
+                                                   'team_size': len(robots), **learning})],
+            **common))
     for node, label in zip(nodes, ['world_node', *(f'robot_{i}' for i in range(len(robots)))],
                            strict=True):
         watch = _Watch(label, respawn_max)
@@ -156,16 +191,11 @@ def _team(context):  # noqa: ANN001, ANN202 - launch API
                                                         on_start=watch.on_start)),
                     RegisterEventHandler(OnProcessExit(target_action=node,
                                                        on_exit=watch.on_exit))]
-    experiments = [int(e) for e in arg('exp').replace(',', ' ').split()]
     if experiments:
-        out = os.path.abspath(os.path.expanduser(arg('out')))  # from where launch started
         coordinator = Node(
             package=PACKAGE, executable='coordinator_node', name='coordinator_node',
             output='screen',
-            parameters=[{'experiments': experiments, 'runs': int(arg('runs')),
-                         'trials': int(arg('trials')), 'seed': int(arg('seed')),
-                         'max_iterations': int(arg('max_iterations')), 'out': out,
-                         'profile': profile, 'set': sets or ['']}])
+            parameters=[files.write('coordinator_node', coordinator_values)])
         actions += [coordinator, RegisterEventHandler(OnProcessExit(
             target_action=coordinator, on_exit=_coordinator_done))]
     return actions

@@ -127,3 +127,30 @@ def test_a_new_divergence_is_one_row(tmp_path: Path, monkeypatch) -> None:  # no
         seeds.append(the_plan.trial_jobs[(1, 'no_advice', 0)].seed)
     assert seeds[0] == seeds[1]
     assert not any(tmp_path.iterdir())  # planning writes nothing
+
+
+def test_parts_run_into_one_folder_add_up_to_the_whole_study(tiny: Path, tmp_path: Path,
+                                                             capsys) -> None:  # noqa: ANN001
+    """The study can be made in parts (`--divergences` subsets) into one --out: each part keeps
+    what the others made, and the whole study then computes nothing and reports every part."""
+    import shutil
+
+    whole = tmp_path / 'whole'
+    shutil.copytree(tiny, whole)  # the first part: eq11_flattening and ae_q_ep
+    part = ['divergences', *TINY, '--out', str(whole), '--divergences', 'meta_learning_rate']
+    assert study.main(part) == 0
+    first = capsys.readouterr().out
+    # The baselines are the first part's: only the new divergence's trials are computed.
+    assert not first.startswith('0 job(s)') and ', 0 kept' not in first, first
+    assert study.main(['divergences', *TINY, '--out', str(whole), '--divergences',
+                       'eq11_flattening', 'ae_q_ep', 'meta_learning_rate']) == 0
+    assert capsys.readouterr().out.startswith('0 job(s) computed')
+    rows = _rows(whole)
+    assert {r['divergence'] for r in rows} == {'none', 'eq11_flattening', 'ae_q_ep',
+                                              'meta_learning_rate'}
+    # The whole's rows of the first part are the first part's own.
+    assert [r for r in rows if r['divergence'] in ('eq11_flattening', 'ae_q_ep')] == \
+        [r for r in _rows(tiny) if r['divergence'] in ('eq11_flattening', 'ae_q_ep')]
+    report = (whole / 'report.md').read_text()
+    assert '| meta_learning_rate | exp1/preference_advice |' in report
+    assert '| eq11_flattening | exp1/no_advisers |' in report

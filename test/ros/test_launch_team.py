@@ -93,3 +93,14 @@ class TestAfterShutdown(unittest.TestCase):
         for name in ('runs.csv', 'relevance.csv'):
             ours = (out / 'results' / f'exp{EXPERIMENT}' / name).read_bytes()
             self.assertEqual(ours, (embedded / f'exp{EXPERIMENT}' / name).read_bytes(), name)
+
+    def test_the_launch_leaves_no_parameter_files_behind(self, proc_info):  # noqa: ANN001
+        # Each node got its values as --params-file; the launch's own files went with it
+        # (launch_ros leaves a launch_params_* per dict-parameter node and launch).
+        files = [Path(cmd[i + 1]) for cmd in (info.cmd for info in proc_info)
+                 for i, word in enumerate(cmd[:-1]) if word == '--params-file']
+        self.assertGreaterEqual(len(files), 3 * len(ROBOTS), files)  # yaml, team, own: each
+        own = [f for f in files if f.parent.name.startswith('preference_advice_launch_')]
+        self.assertEqual(len(own), len(ROBOTS) + 2, files)  # the robots, world, coordinator
+        self.assertEqual([f for f in files if f.name.startswith('launch_params_')], [])
+        self.assertEqual([f for f in own if f.exists() or f.parent.exists()], [])
