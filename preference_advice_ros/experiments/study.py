@@ -18,7 +18,9 @@ ci_low, ci_high), DIR/divergences.png and DIR/report.md ("The paper as written v
 authors' code": a table, the figure, and which of the paper's claims depend on which
 divergence), plus DIR/manifest.json. Every trial is a suite job (experiments/suite.py), so a
 rerun keeps completed trials and Ctrl-C is clean (exit 130); a bad profile, key, value or
-divergence name exits with 2 before anything is written.
+divergence name exits with 2 before anything is written. The study can be made in parts:
+`--divergences` subsets run into one DIR share the profiles' trials, and the whole command
+then computes only what no part made.
 """
 
 from __future__ import annotations
@@ -130,8 +132,11 @@ DIVERGENCES: tuple[Divergence, ...] = (
     Divergence('wall_range', 'arena.wall_range', 'a ray meeting a wall reads its distance vs '
                'its end point clipped to the arena', TEAM_CONDITIONS,
                'IndividualLearning.m getStateVector'),
+    # Only a rugged robot enters the terrain, and experiment 1 has none (4 S-NR): run at 25
+    # trials there, this rule changed no bit of any run.
     Divergence('rays_in_terrain', 'arena.rays_in_terrain', 'a robot inside the terrain sees '
-               'through it vs bin 0, terrain on every ray', TEAM_CONDITIONS,
+               'through it vs bin 0, terrain on every ray',
+               tuple(c for c in TEAM_CONDITIONS if c.startswith('exp2/')),
                'IndividualLearning.m getStateVector'),
 )
 
