@@ -395,7 +395,7 @@ def _figure(path: Path, effects: list[tuple[str, str, str, Estimate]], stage_nam
                                   places.index(dc[1]) if dc[1] in places else len(places)))
     height = max(2.5, 0.32 * len(rows) + 1.2)
     fig, axes = plt.subplots(1, len(profile_names), figsize=(5.2 * len(profile_names), height),
-                             sharey=True, squeeze=False)
+                             sharey=True, squeeze=False, layout='constrained')
     colors = {c: f'C{i}' for i, c in enumerate((*TEAM_CONDITIONS, f'exp1/{CONTROL}'))}
     for ax, name in zip(axes[0], profile_names, strict=True):
         for y, (divergence, condition) in enumerate(rows):
