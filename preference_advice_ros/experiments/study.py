@@ -56,9 +56,12 @@ from preference_advice_ros.experiments.specs import (
 #: The control condition added to experiment 1: Preference Advice robots with no adviser.
 CONTROL = 'no_advisers'
 
-#: Every condition the study can run, as 'exp<N>/<condition>'.
+#: Every condition of the paper the study can run, as 'exp<N>/<condition>'.
 TEAM_CONDITIONS = ('exp1/no_advice', 'exp1/preference_advice', 'exp1/advice_exchange',
                    'exp2/no_advice', 'exp2/preference_advice')
+#: Every team a rule of the learner or the arena changes: the conditions and the control
+#: (its robots learn, see and move like the others, so it must be switched with them).
+EVERY_TEAM = (*TEAM_CONDITIONS, f'exp1/{CONTROL}')
 PA_CONDITIONS = ('exp1/preference_advice', 'exp2/preference_advice')
 AE_CONDITIONS = ('exp1/advice_exchange',)
 
@@ -86,10 +89,10 @@ class Divergence:
 
 
 #: The divergences, in report order. A new one (for example of the arena: `arena.<key>`
-#: with TEAM_CONDITIONS) is one more row here, plus its value in config/profiles/rcisl.yaml.
+#: with EVERY_TEAM) is one more row here, plus its value in config/profiles/rcisl.yaml.
 DIVERGENCES: tuple[Divergence, ...] = (
     Divergence('learning_rate', 'learner.alpha_visits', 'learning rate: 1/(1 + v_t(s))^0.9 '
-               'per state vs 1/(1 + earlier updates of (s, a))', TEAM_CONDITIONS,
+               'per state vs 1/(1 + earlier updates of (s, a))', EVERY_TEAM,
                'QLearning.m:107,153,212; Configuration.m:186-187'),
     Divergence('eq11_flattening', 'preference_advice.flatten_eq11', 'eq 11: sqrt(|k|) when '
                'advised vs sqrt((1 - eps)|k|) at every step', (*PA_CONDITIONS,
@@ -112,25 +115,25 @@ DIVERGENCES: tuple[Divergence, ...] = (
                'Q vs the own Q when advice is used', AE_CONDITIONS, 'AdviceExchange.m:152,160',
                alternative='own'),
     Divergence('untried_fill', 'learner.untried_fill', 'Boltzmann over Q vs untried Q set to '
-               '0.05 sum Q first', TEAM_CONDITIONS, 'IndividualLearning.m:566'),
+               '0.05 sum Q first', EVERY_TEAM, 'IndividualLearning.m:566'),
     Divergence('visit_count', 'learner.visit_count', 'v_t(s) of eqs 16, 17: visits incl. the '
-               'current one vs earlier updates', TEAM_CONDITIONS,
+               'current one vs earlier updates', EVERY_TEAM,
                'IndividualLearning.m Policy; PreferenceAdvice.m getAdvice'),
     Divergence('rays_items', 'arena.rays_detect_items', 'rays see the other items (paper) vs '
-               'obstacles, terrain and walls only', TEAM_CONDITIONS,
+               'obstacles, terrain and walls only', EVERY_TEAM,
                'IndividualLearning.m:314-425'),
     Divergence('rays_robots', 'arena.rays_detect_robots', 'rays see the other robots vs not',
-               TEAM_CONDITIONS, 'IndividualLearning.m:314-425'),
+               EVERY_TEAM, 'IndividualLearning.m:314-425'),
     Divergence('done_robots_act', 'arena.done_robots_act', 'a robot whose item is returned '
-               'stops vs keeps acting', TEAM_CONDITIONS, 'ExecutiveSimulation.m:113-114'),
+               'stops vs keeps acting', EVERY_TEAM, 'ExecutiveSimulation.m:113-114'),
     Divergence('carried_item_angle', 'arena.carried_item_angle', 'item angle while carrying: '
-               'sector 0 vs atan2(0, 0) - heading', TEAM_CONDITIONS,
+               'sector 0 vs atan2(0, 0) - heading', EVERY_TEAM,
                'IndividualLearning.m:296-304'),
     Divergence('rays_behind_terrain', 'arena.rays_behind_terrain', 'a ray away from the '
                'terrain reads its hit vs bin 0, rigid (a `continue` skips its state)',
-               TEAM_CONDITIONS, 'IndividualLearning.m getStateVector'),
+               EVERY_TEAM, 'IndividualLearning.m getStateVector'),
     Divergence('wall_range', 'arena.wall_range', 'a ray meeting a wall reads its distance vs '
-               'its end point clipped to the arena', TEAM_CONDITIONS,
+               'its end point clipped to the arena', EVERY_TEAM,
                'IndividualLearning.m getStateVector'),
     # Only a rugged robot enters the terrain, and experiment 1 has none (4 S-NR): run at 25
     # trials there, this rule changed no bit of any run.
@@ -216,7 +219,7 @@ def plan_variants(profile_names: Sequence[str], sets: Sequence[str],
     """
     paper = profiles.load_configuration('paper', sets)
     rcisl = profiles.load_configuration('rcisl', sets)
-    wanted = {c for c in (*TEAM_CONDITIONS, f'exp1/{CONTROL}') if _parse(c)[0] in experiments}
+    wanted = {c for c in EVERY_TEAM if _parse(c)[0] in experiments}
     variants: list[Variant] = []
     notes: list[str] = []
     for name in profile_names:
@@ -247,7 +250,7 @@ def plan_variants(profile_names: Sequence[str], sets: Sequence[str],
                 runs_here.update((a, b))
         if f'exp2/{anchor.CONDITION}' in wanted:
             runs_here.add(f'exp2/{anchor.CONDITION}')
-        ordered = tuple(c for c in (*TEAM_CONDITIONS, f'exp1/{CONTROL}') if c in runs_here)
+        ordered = tuple(c for c in EVERY_TEAM if c in runs_here)
         variants.append(Variant(name, None, None, base_config, ordered,
                                 out / 'variants' / name / 'base'))
         variants += switched
@@ -389,14 +392,14 @@ def _figure(path: Path, effects: list[tuple[str, str, str, Estimate]], stage_nam
     import matplotlib.pyplot as plt
 
     order = [x.name for x in DIVERGENCES]
-    places = [*TEAM_CONDITIONS, f'exp1/{CONTROL}']
+    places = list(EVERY_TEAM)
     rows = sorted({(d, c) for d, _, c, _ in effects},
                   key=lambda dc: (order.index(dc[0]) if dc[0] in order else len(order),
                                   places.index(dc[1]) if dc[1] in places else len(places)))
     height = max(2.5, 0.32 * len(rows) + 1.2)
     fig, axes = plt.subplots(1, len(profile_names), figsize=(5.2 * len(profile_names), height),
                              sharey=True, squeeze=False, layout='constrained')
-    colors = {c: f'C{i}' for i, c in enumerate((*TEAM_CONDITIONS, f'exp1/{CONTROL}'))}
+    colors = {c: f'C{i}' for i, c in enumerate(EVERY_TEAM)}
     for ax, name in zip(axes[0], profile_names, strict=True):
         for y, (divergence, condition) in enumerate(rows):
             found = [e for d, p, c, e in effects if (d, p, c) == (divergence, name, condition)]

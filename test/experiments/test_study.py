@@ -154,3 +154,22 @@ def test_parts_run_into_one_folder_add_up_to_the_whole_study(tiny: Path, tmp_pat
     report = (whole / 'report.md').read_text()
     assert '| meta_learning_rate | exp1/preference_advice |' in report
     assert '| eq11_flattening | exp1/no_advisers |' in report
+
+
+def test_a_rule_of_every_team_switches_the_control_too_and_terrain_only_experiment_2(
+        tmp_path: Path) -> None:
+    """A claim against the control is tested with both sides switched: a rule of the learner
+    or the arena changes the control's robots as much as the others'. The in-terrain ray rule
+    changes only a team with a rugged robot, so experiment 1 (4 S-NR) is not run for it."""
+    by_name = {d.name: d for d in study.DIVERGENCES}
+    variants, _ = plan_variants(['paper'], [], [by_name['learning_rate'],
+                                                by_name['carried_item_angle'],
+                                                by_name['rays_in_terrain']], [1, 2], tmp_path)
+    conditions = {v.name: v.conditions for v in variants}
+    for name in ('learning_rate', 'carried_item_angle'):
+        assert f'exp1/{study.CONTROL}' in conditions[name]
+        assert set(conditions[name]) == set(study.EVERY_TEAM)
+    assert conditions['rays_in_terrain'] == ('exp2/no_advice', 'exp2/preference_advice')
+    variants, notes = plan_variants(['paper'], [], [by_name['rays_in_terrain']], [1], tmp_path)
+    assert [v.name for v in variants] == ['base']
+    assert not any(tmp_path.iterdir())
