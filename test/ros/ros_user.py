@@ -194,7 +194,7 @@ def user_env(install: Path, domain: int, *, discovery: str = 'LOCALHOST') -> dic
     # A terminal is line-buffered; a pipe is not. Unbuffered, lines arrive as they happen.
     env['PYTHONUNBUFFERED'] = '1'
     env['RCUTILS_LOGGING_BUFFERED_STREAM'] = '0'
-    # launch_ros leaves a launch_params_* file per node in the temp folder: keep them in build/.
+    # The launches' temporary files (the team launch's parameter files) go to build/, not /tmp.
     tmp = WORKSPACE / 'tmp'
     tmp.mkdir(parents=True, exist_ok=True)
     env['TMPDIR'] = str(tmp)
