@@ -149,6 +149,8 @@ class Viewer:
         """Subscribe on `node` (an rclpy Node) under `prefix`."""
         from preference_advice_interfaces.msg import ArenaState
 
+        from preference_advice_ros.nodes.conversions import ARENA_STATE_QOS
+
         self.node = node
         self.prefix = prefix.rstrip('/')
         self.latest = None
@@ -158,8 +160,6 @@ class Viewer:
         self.trails: list[list[tuple[float, float]]] = []
         self._run = None
         self._subscribed: set[str] = set()
-        from preference_advice_ros.nodes.conversions import ARENA_STATE_QOS
-
         # Transient local: the arena as it is now, even when the world published it before
         # this subscription matched (a reset before the view joined).
         node.create_subscription(ArenaState, f'{self.prefix}/world/arena_state',
