@@ -44,3 +44,4 @@ arena:
   wall_range: exact               # a ray hitting only a wall reads the wall's distance (paper s4); (ref) clipped_end: the end point clipped to the arena, IndividualLearning.m getStateVector
   rays_in_terrain: see_through    # a rugged robot inside the terrain does not see it under itself (project choice, paper silent); (ref) terrain: bin 0 terrain on every ray, IndividualLearning.m getStateVector
   body_shape: cylinder            # pybullet primitive of the round bodies, cylinder or sphere (project choice; world/physics.py)
+  sensing: pybullet               # what casts the rays, pybullet or exact (project choice: exact for speed, the same readings up to Bullet's error; world/exact.py)

@@ -27,10 +27,11 @@ rules follow the paper, and the project's notes where the paper is silent:
 
 The per-iteration work (rules, rewards, rays, state codes) is compiled (`kernels.py`) over a
 run state held in small numpy arrays; pybullet (behind `physics.py`) casts all robots' rays of
-an iteration in one batch. A robot that stays put (a blocked move, interact) while no body
-moves near its rays keeps its last hits instead of casting again: Bullet's first hit along a
-ray depends only on the bodies near it, so the run is bit for bit the one casting every ray
-(test_world_ray_cache.py); `bench world` prints the share of rays cast.
+an iteration in one batch, or with `sensing: exact` the exact compiled caster (`exact.py`)
+does, with the same answers up to Bullet's error. A robot that stays put (a blocked move,
+interact) while no body moves near its rays keeps its last hits instead of casting again: the
+first hit along a ray depends only on the bodies near it, so the run is bit for bit the one
+casting every ray (test_world_ray_cache.py); `bench world` prints the share of rays cast.
 """
 
 from __future__ import annotations
@@ -45,7 +46,9 @@ import numpy as np
 
 from preference_advice_ros.world import kernels as _k
 from preference_advice_ros.world import physics as _physics
+from preference_advice_ros.world.bodies import TERRAIN, WALL
 from preference_advice_ros.world.config import ArenaConfig
+from preference_advice_ros.world.exact import ExactWorld
 from preference_advice_ros.world.layout import Layout, check_layout, random_layout, terrain_centre
 from preference_advice_ros.world.state import (
     ACTION_NAMES,
@@ -194,13 +197,17 @@ class ForagingArena:
         self._range = c.sensor_range
         self._return_r = 0.5 * c.zone_diameter - 0.5 * c.item_diameter
         self._terrain = terrain_centre(c)
-        self._physics = _physics.PhysicsWorld(
-            size=c.size, obstacle_count=c.obstacle_count,
-            obstacle_radius=0.5 * c.obstacle_diameter, terrain_centre=self._terrain,
-            terrain_radius=0.5 * c.terrain_diameter, n_items=n,
-            item_radius=0.5 * c.item_diameter, n_robots=n, robot_radius=0.5 * c.robot_diameter,
-            body_shape=c.body_shape, items_visible=c.rays_detect_items,
-            robots_visible=c.rays_detect_robots)
+        bodies = {'size': c.size, 'obstacle_count': c.obstacle_count,
+                  'obstacle_radius': 0.5 * c.obstacle_diameter, 'terrain_centre': self._terrain,
+                  'terrain_radius': 0.5 * c.terrain_diameter, 'n_items': n,
+                  'item_radius': 0.5 * c.item_diameter, 'n_robots': n,
+                  'robot_radius': 0.5 * c.robot_diameter, 'items_visible': c.rays_detect_items,
+                  'robots_visible': c.rays_detect_robots}
+        # The ray caster (named _physics for either): both number the bodies alike and answer
+        # in one format, so the kernels, the ray cache and the own-item recast are shared.
+        self._physics: _physics.PhysicsWorld | ExactWorld = (
+            ExactWorld(**bodies) if c.sensing == 'exact'
+            else _physics.PhysicsWorld(**bodies, body_shape=c.body_shape))
         ph = self._physics
         self._kind = ph.kind
         if ph.items != list(range(ph.items[0], ph.items[0] + n)) or ph.robots != list(
@@ -259,7 +266,7 @@ class ForagingArena:
             (_k.RAY_BLANK_BEHIND_TERRAIN if c.rays_behind_terrain == 'blank' else 0)
             | (_k.RAY_WALL_CLIPPED_END if c.wall_range == 'clipped_end' else 0)
             | (_k.RAY_IN_TERRAIN if c.rays_in_terrain == 'terrain' else 0))
-        ints[_k.S_WALLS_END] = ph.kind.index(next(k for k in ph.kind if k != _physics.WALL))
+        ints[_k.S_WALLS_END] = ph.kind.index(next(k for k in ph.kind if k != WALL))
         for name, slot in (('robots', _k.S_ROBOTS_AT), ('items', _k.S_ITEMS_AT),
                            ('obstacles', _k.S_OBSTACLES_AT), ('rewards', _k.S_REWARDS_AT),
                            ('flags', _k.S_FLAGS_AT), ('actions', _k.S_ACTIONS_AT),
@@ -535,7 +542,7 @@ class ForagingArena:
     def _ray_report(self, body: float, fraction: float) -> tuple[float | None, str | None]:
         if body < 0:
             return (None, None)
-        kind = 'terrain' if self._kind[int(body)] == _physics.TERRAIN else 'rigid'
+        kind = 'terrain' if self._kind[int(body)] == TERRAIN else 'rigid'
         return (fraction * self._range, kind)
 
     def close(self) -> None:

@@ -28,6 +28,8 @@ WALL_RANGES = ('exact', 'clipped_end')
 """Values of `ArenaConfig.wall_range`."""
 RAYS_IN_TERRAIN = ('see_through', 'terrain')
 """Values of `ArenaConfig.rays_in_terrain`."""
+SENSINGS = ('pybullet', 'exact')
+"""Values of `ArenaConfig.sensing`: what casts the rays."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -151,6 +153,13 @@ class ArenaConfig:
         """pybullet primitive of the round bodies the rays hit: 'cylinder' or 'sphere' (project
         choice). Both are the same discs in the ray plane and equally accurate; spheres cost about
         half as much per ray but round differently (about 6e-5 of distance bins differ).""")
+    sensing: str = param(
+        'pybullet', SENSINGS,
+        """What casts the rays: 'pybullet' (Bullet's ray test, every published result) or
+        'exact' (exact ray-circle and ray-wall intersection compiled with numba, world/exact.py;
+        project choice, for speed). Both follow every ray rule; they differ only where Bullet's
+        error (about 3e-5 m, more for grazing rays) decides a distance bin or a hit, about 1e-5
+        of the rays. `body_shape` only matters to pybullet.""")
 
     def __post_init__(self) -> None:
         positive = ('size', 'obstacle_diameter', 'zone_diameter', 'item_diameter',
@@ -188,7 +197,7 @@ class ArenaConfig:
         for name, choices in (('carried_item_angle', CARRIED_ITEM_ANGLES),
                               ('rays_behind_terrain', RAYS_BEHIND_TERRAIN),
                               ('wall_range', WALL_RANGES), ('rays_in_terrain', RAYS_IN_TERRAIN),
-                              ('body_shape', BODY_SHAPES)):
+                              ('body_shape', BODY_SHAPES), ('sensing', SENSINGS)):
             if getattr(self, name) not in choices:
                 raise ValueError(f'ArenaConfig.{name} must be one of {choices}, '
                                  f'got {getattr(self, name)!r}')

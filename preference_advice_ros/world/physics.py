@@ -20,7 +20,8 @@ circle intersection to about 3e-5 m typically and 2e-3 m at the 99th percentile,
 give the same bits, whatever the history of the world. Spheres cost about half as much per ray
 as cylinders (`preference-advice bench world` prints both floors), but they round differently:
 about 6e-5 of the ray distance bins differ, so a run with spheres is not bit for bit the same
-run as with cylinders.
+run as with cylinders. `arena.sensing: exact` answers the same question by exact intersection
+instead (exact.py, `ExactWorld`: this class's interface, body numbering and answer format).
 """
 
 from __future__ import annotations
@@ -31,11 +32,8 @@ from operator import itemgetter
 import numpy as np
 import pybullet as p
 
+from preference_advice_ros.world.bodies import ITEM, OBSTACLE, ROBOT, TERRAIN, WALL
 from preference_advice_ros.world.config import BODY_SHAPES
-
-WALL, OBSTACLE, TERRAIN, ITEM, ROBOT = range(5)
-"""Kinds of bodies, as reported by `PhysicsWorld.kind`."""
-KIND_NAMES = ('wall', 'obstacle', 'terrain', 'item', 'robot')
 
 BODY_HEIGHT = 0.2
 RAY_HEIGHT = 0.1
