@@ -168,7 +168,9 @@ def connect(n_jobs: int, scheduler: str | None) -> Iterator[Any]:
              if n.split('.')[0] in ('distributed', 'tornado')]
     for name in ('distributed', 'tornado', *names):  # Dask's config sets some levels itself
         logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+    held = _HeldSignals()
     with contextlib.ExitStack() as stack:
+        stack.push(held.release)  # runs last
         cluster = None
         if scheduler is None:
             # Jobs are minutes of pure Python: Dask's sampling profiler (every 10 ms in each
@@ -192,7 +194,43 @@ def connect(n_jobs: int, scheduler: str | None) -> Iterator[Any]:
                 raise SchedulerError(f'cannot reach the Dask scheduler at {scheduler} '
                                      f'({type(error).__name__}: {error})') from None
         stack.callback(_quietly, client.close, timeout=CLOSE_TIMEOUT)  # before the cluster
+        stack.push(held.hold)  # runs first: the closes above run whole
         yield client
+
+
+class _HeldSignals:
+    """Exit callbacks: from `hold` to `release`, SIGINT and SIGTERM are only recorded.
+
+    A second Ctrl-C (people press it twice) landing in `LocalCluster.close` broke the close
+    half-way, and Dask's exit hook then closed the cluster again with a 10 s timeout. So the
+    client and the cluster close whole; the handlers are put back afterwards, and a signal
+    that interrupted nothing (the block was ending normally) is raised then.
+    """
+
+    def __init__(self) -> None:
+        self.previous: dict[int, Any] = {}
+        self.received: list[int] = []
+
+    def hold(self, kind: type | None, error: BaseException | None, trace: Any) -> bool:
+        """From now on only record SIGINT and SIGTERM (in the main thread: others cannot)."""
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self.previous[sig] = signal.signal(sig, self._record)
+        return False
+
+    def _record(self, signum: int, frame: Any) -> None:
+        self.received.append(signum)
+
+    def release(self, kind: type | None, error: BaseException | None, trace: Any) -> bool:
+        """Put the handlers back; raise a recorded signal if nothing else stopped the block."""
+        for sig, handler in self.previous.items():
+            signal.signal(sig, handler)
+        self.previous.clear()
+        if self.received and kind is None:
+            if self.received[0] == signal.SIGTERM:
+                raise Terminated(signal.SIGTERM)
+            raise KeyboardInterrupt
+        return False
 
 
 def _quietly(close: Callable[..., Any], **kwargs: Any) -> None:
