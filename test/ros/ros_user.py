@@ -48,11 +48,17 @@ PACKAGES = {
 }
 
 
+#: Why a test that needs ros2cli, launch or launch_testing skipped (a failure under
+#: PREFERENCE_ADVICE_STRICT_ROS): they are not wheels, and a plain clone has no ../shared.
+ROS2_TOOLS_MISSING = ('the real ros2 tools (ros2cli, launch, launch_testing) are not in this '
+                      'venv: `make test` (or `make ros2-tools`) installs them from '
+                      '../shared/ros2-tools when that folder is there; ROS2_TOOLS=DIR elsewhere')
+
+
 def need_ros2_tools() -> None:
     """Skip (a failure under PREFERENCE_ADVICE_STRICT_ROS) without the real ros2 tools."""
     if not ROS2.is_file():
-        pytest.skip(f'no {ROS2}: the real ros2 tools are installed by `make test` (or '
-                    '`make ros2-tools`) from ../shared/ros2-tools; ROS2_TOOLS=DIR elsewhere')
+        pytest.skip(f'no {ROS2}: {ROS2_TOOLS_MISSING}')
 
 
 def _files(paths: Sequence[str]) -> list[Path]:

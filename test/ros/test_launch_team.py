@@ -17,14 +17,9 @@ import tempfile
 import unittest
 from pathlib import Path
 
-import launch_testing
-import launch_testing.actions
-import launch_testing.asserts
-import launch_testing.markers
 import pytest
-from launch.actions import GroupAction, IncludeLaunchDescription, SetEnvironmentVariable
-from launch.launch_description_sources import PythonLaunchDescriptionSource
 from ros_user import (
+    ROS2_TOOLS_MISSING,
     colcon_install,
     embedded_runs,
     need_ros2_tools,
@@ -33,7 +28,22 @@ from ros_user import (
     user_env,
 )
 
-from launch import LaunchDescription
+# launch_testing comes with the ros2 tools, not a wheel: without it, skip with the reason
+# (a failure in CI) instead of stopping the whole suite's collection.
+pytest.importorskip('launch_testing', reason=ROS2_TOOLS_MISSING)
+
+import launch_testing  # noqa: E402
+import launch_testing.actions  # noqa: E402
+import launch_testing.asserts  # noqa: E402
+import launch_testing.markers  # noqa: E402
+from launch.actions import (  # noqa: E402
+    GroupAction,
+    IncludeLaunchDescription,
+    SetEnvironmentVariable,
+)
+from launch.launch_description_sources import PythonLaunchDescriptionSource  # noqa: E402
+
+from launch import LaunchDescription  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
