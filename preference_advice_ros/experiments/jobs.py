@@ -10,10 +10,14 @@ through a per-run callback, never per step.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import os
+import shutil
+import socket
 import tempfile
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -56,6 +60,8 @@ class ExpertJob:
         fingerprint: What must match for a cached training to be reused.
         learning: The effective learning sections the expert learns with.
         arena: The effective arena section it trains in.
+        scratch: (host, folder) for its scratch files (`scratch_root`); None = the system's
+            temporary folder.
     """
 
     ident: int
@@ -68,6 +74,7 @@ class ExpertJob:
     fingerprint: dict[str, Any]
     learning: dict[str, dict[str, Any]] = field(default_factory=dict)
     arena: dict[str, Any] = field(default_factory=dict)
+    scratch: tuple[str, str] | None = None
 
     @property
     def runs(self) -> int:
@@ -99,6 +106,8 @@ class TrialJob:
         arena: The effective arena section the world is built with.
         backend_path: The backend's import path when it is registered by one (a Dask worker
             on another host finds it so); None = look `backend` up.
+        scratch: (host, folder) for its scratch files (`scratch_root`); None = the system's
+            temporary folder.
     """
 
     ident: int
@@ -114,6 +123,7 @@ class TrialJob:
     learning: dict[str, dict[str, Any]] = field(default_factory=dict)
     arena: dict[str, Any] = field(default_factory=dict)
     backend_path: str | None = None
+    scratch: tuple[str, str] | None = None
 
     @property
     def runs(self) -> int:
@@ -127,6 +137,73 @@ class TrialJob:
     def cost(self) -> int:
         """A rough relative cost for ordering (robots x runs), longest first."""
         return len(self.condition.robot_types) * self.condition.runs
+
+
+#: The folder of an output folder that holds its jobs' scratch folders while they run.
+SCRATCH = '.scratch'
+
+
+def scratch_root(out: Path) -> tuple[str, str]:
+    """(this host, DIR/.scratch): where the jobs of a suite writing `out` keep scratch files."""
+    return (socket.gethostname(), os.path.join(os.path.abspath(out), SCRATCH))
+
+
+@contextlib.contextmanager
+def scratch_folder(job: ExpertJob | TrialJob, kind: str) -> Iterator[Path]:
+    """A private folder for files a job must write to read back; removed when the block ends.
+
+    A process killed in the block leaves it behind, so it is made where it is found again:
+    under the suite's output folder when the job runs on the suite's host (`clear_scratch`
+    empties that with the folder's lock held), else in the system's temporary folder named
+    after this process, and removed by the next job on this host once the process is gone.
+    """
+    root = _scratch_here(job)
+    prefix = f'padv-{kind}-'
+    if root is None:
+        remove_orphan_scratch()
+        prefix += f'{os.getpid()}-'
+    with tempfile.TemporaryDirectory(prefix=prefix, dir=root) as folder:
+        yield Path(folder)
+
+
+def _scratch_here(job: ExpertJob | TrialJob) -> str | None:
+    if job.scratch is None or job.scratch[0] != socket.gethostname():
+        return None
+    folder = job.scratch[1]
+    if not os.path.isdir(os.path.dirname(folder)):  # the output folder: not on this host
+        return None
+    try:
+        os.makedirs(folder, exist_ok=True)
+    except OSError:
+        return None
+    return folder
+
+
+def clear_scratch(todo: Sequence[ExpertJob | TrialJob]) -> None:
+    """Remove the scratch folders of `todo`'s output folders, left by a killed run.
+
+    Only while holding those folders' locks (`suite.lock`) and before or after every job ran.
+    """
+    host = socket.gethostname()
+    for folder in sorted({j.scratch[1] for j in todo if j.scratch and j.scratch[0] == host}):
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def remove_orphan_scratch(folder: str | None = None) -> None:
+    """Remove this user's `scratch_folder`s in the temporary folder whose process is gone."""
+    base = Path(folder or tempfile.gettempdir())
+    for path in base.glob('padv-*-*-*'):
+        parts = path.name.split('-')
+        if len(parts) != 4 or not parts[2].isdigit():
+            continue
+        try:
+            if path.stat().st_uid != os.getuid():
+                continue
+            os.kill(int(parts[2]), 0)
+        except ProcessLookupError:
+            shutil.rmtree(path, ignore_errors=True)
+        except OSError:  # gone already, or another user's live process
+            continue
 
 
 def expert_seed(seed: int, robot_type: str, trial: int | None) -> int:
@@ -201,7 +278,7 @@ def compute_expert(job: ExpertJob, progress: Progress | None = None) -> dict[str
     wanted = set(job.snapshots)
     blobs: dict[int, bytes] = {}
     # The learner writes its checkpoints to files: a private scratch folder, read back.
-    with tempfile.TemporaryDirectory(prefix='padv-expert-') as scratch:
+    with scratch_folder(job, 'expert') as scratch:
         snapshots = snapshot_store(scratch)
 
         def on_run(run: int, record: loop.RunRecord) -> None:
@@ -317,10 +394,10 @@ def compute(job: ExpertJob | TrialJob, progress: Progress | None = None,
             return compute_expert(job, progress)
         if expert_blobs is None:
             return compute_trial(job, progress, factory)
-        with tempfile.TemporaryDirectory(prefix='padv-experts-') as scratch:
+        with scratch_folder(job, 'experts') as scratch:
             refs = []
             for i, (ref, blob) in enumerate(zip(job.experts, expert_blobs, strict=True)):
-                path = Path(scratch) / f'expert_{i}.ckpt'
+                path = scratch / f'expert_{i}.ckpt'
                 path.write_bytes(blob)
                 refs.append(dataclasses.replace(ref, path=str(path)))
             local = dataclasses.replace(job, experts=tuple(refs))

@@ -105,6 +105,7 @@ def plan(options: SuiteOptions, specs: dict[int, ExperimentSpec] | None = None,
             for expert in condition.experts:
                 levels.setdefault(expert.robot_type, set()).add(expert.runs)
 
+    scratch = jobs.scratch_root(options.out)
     ident = first_ident
     expert_jobs: dict[tuple[str, int | None], jobs.ExpertJob] = {}
     trial_jobs: dict[tuple[int, str, int], jobs.TrialJob] = {}
@@ -126,7 +127,7 @@ def plan(options: SuiteOptions, specs: dict[int, ExperimentSpec] | None = None,
                         {'robot_type': expert.robot_type, 'seed': seed,
                          'snapshots': list(snapshots), 'max_iterations': settings.max_iterations,
                          'config': config.result_values('none'), 'version': version},
-                        learning, arena)
+                        learning, arena, scratch)
                     ident += 1
                 refs.append(jobs.expert_ref(expert_jobs[key], expert))
                 deps.add(key)
@@ -145,7 +146,8 @@ def plan(options: SuiteOptions, specs: dict[int, ExperimentSpec] | None = None,
             trial_jobs[(exp, name, trial)] = jobs.TrialJob(
                 ident, exp, condition, trial, seed, settings.max_iterations, tuple(refs),
                 str(results.trial_path(options.out, exp, name, trial)), fingerprint,
-                options.backend, learning, arena, backends.import_path(options.backend))
+                options.backend, learning, arena, backends.import_path(options.backend),
+                scratch)
             needs[ident] = deps
             ident += 1
     return Plan(specs, expert_jobs, trial_jobs, needs)
@@ -492,11 +494,16 @@ def run_plans(plans: Sequence[Plan], n_jobs: int, backend: str, progress_bar: bo
         done.robot_steps += summary['robot_steps']
         done.cpu_seconds += summary['cpu_seconds']
 
+    # What a killed run left; the callers hold every output folder's lock.
+    planned = [job for the_plan in plans
+               for job in (*the_plan.expert_jobs.values(), *the_plan.trial_jobs.values())]
+    jobs.clear_scratch(planned)
     try:
         workers = backends.max_jobs(backend, n_jobs)
         executor.run_jobs(todo, needs, workers, progress.update, on_done, factory, scheduler)
     finally:
         progress.close()
+        jobs.clear_scratch(planned)
     return done
 
 
