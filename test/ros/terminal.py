@@ -1,19 +1,28 @@
 """A process on a pseudo-terminal, typed into as a person types (issue 15's headless tests).
 
 The process gets the pty's slave end as stdin, stdout and stderr (so it sees a terminal:
-`isatty` is true and it may switch to cbreak mode); the test reads everything it prints from
-the master end and writes keys there. Every wait has a timeout.
+`isatty` is true and it may switch to cbreak mode) and as its controlling terminal, in a
+session of its own (so a Ctrl-C typed becomes SIGINT, as at a person's terminal); the test
+reads everything it prints from the master end and writes keys there. Every wait has a
+timeout.
 """
 
 from __future__ import annotations
 
+import fcntl
 import os
 import re
 import signal
 import subprocess
+import termios
 import threading
 import time
 from collections.abc import Sequence
+
+
+def _control_stdin() -> None:
+    """In the child, after setsid: make stdin (the pty) its controlling terminal."""
+    fcntl.ioctl(0, termios.TIOCSCTTY, 0)
 
 
 class Terminal:
@@ -24,7 +33,8 @@ class Terminal:
         self._master = master
         try:
             self.popen = subprocess.Popen(list(args), stdin=slave, stdout=slave, stderr=slave,
-                                          env=env, start_new_session=True, close_fds=True)
+                                          env=env, start_new_session=True, close_fds=True,
+                                          preexec_fn=_control_stdin)
         finally:
             os.close(slave)
         self._text = ''
@@ -72,8 +82,10 @@ class Terminal:
             return self._text
 
     def type(self, keys: str) -> None:
-        """Type `keys` (as bytes reach a terminal)."""
-        os.write(self._master, keys.encode())
+        """Type `keys` (as bytes reach a terminal; chr(3) is Ctrl-C)."""
+        data = keys.encode()
+        while data:  # a full pty takes part of a write
+            data = data[os.write(self._master, data):]
 
     def stop(self, timeout: float = 20.0) -> int:
         """Ctrl-C (SIGINT to the process group), then SIGKILL after `timeout`; the exit code."""

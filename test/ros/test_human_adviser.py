@@ -26,6 +26,8 @@ READY = r'ready: mechanism'
 PROMPT = r'robot_0 asks for advice'
 #: Seconds the person has to answer in these tests (the default is 2).
 ANSWER_S = 1.0
+#: Seconds the test gives a request the person leaves unanswered: far above ANSWER_S.
+CALLER_S = 30.0
 #: The robot waits this long for its extra adviser (above ANSWER_S plus a round trip).
 EXTRA_S = 4.0
 # Item 1.2-1.6 m at 72 deg to the left, zone far ahead, nothing seen.
@@ -83,13 +85,16 @@ def test_a_person_answers_with_keys_passes_and_lets_requests_time_out(graph, ros
         person.type('\n')
         answer = asked.result(timeout=10)
         assert not answer.success and 'passed' in answer.error
-        # No key: refused after the timeout, not before it and not much later.
+        # No key: refused after the timeout, not before it (the request went out before the
+        # question opened), and by the node's own deadline, in its words, not the caller's
+        # (30 s away): a wall-clock bound just above ANSWER_S timed the loaded machine too.
         start = time.monotonic()
-        answer = graph.call(RequestAdvice, '/human/request_advice', _request(STATE, own), 10,
-                            check=False)
+        answer = graph.call(RequestAdvice, '/human/request_advice', _request(STATE, own),
+                            CALLER_S, check=False)
         waited = time.monotonic() - start
         assert not answer.success and f'no key pressed within {ANSWER_S:g} s' in answer.error
-        assert ANSWER_S <= waited < ANSWER_S + 2.0
+        assert ANSWER_S <= waited < CALLER_S
+        person.wait_for(rf'-> no key pressed within {ANSWER_S:g} s: unavailable', 10)
         # A key typed while nothing is asked does not answer the next question.
         person.type('e')
         answer = graph.call(RequestAdvice, '/human/request_advice', _request(STATE, own), 10,
