@@ -15,16 +15,25 @@ its name already taken by another team in this ROS_DOMAIN_ID) is not restarted: 
 says why, once, and stops with exit code 1. So does a node that keeps dying right after it
 starts.
 `ros2 launch ... --show-args` lists every argument with its default.
+
+A SIGTERM to `ros2 launch` (what `timeout`, systemd and `docker stop` send) stops the team as
+a Ctrl-C does: every node gets a SIGINT and ends cleanly, the launch's files are removed, and
+`ros2 launch` then ends by the same SIGTERM (exit status 143 in a shell). A coordinator
+stopped on its own by a signal, the launch still running, is a failure: exit code 1.
 """
 
+import atexit
+import logging
 import os
 import shutil
 import signal
+import sys
 import tempfile
 import threading
 import time
 from pathlib import Path
 
+import launch.logging
 import yaml
 from ament_index_python.packages import get_package_share_directory
 from launch.actions import (
@@ -35,7 +44,9 @@ from launch.actions import (
     Shutdown,
 )
 from launch.event_handlers import OnProcessExit, OnProcessStart, OnShutdown
+from launch.events import Shutdown as ShutdownEvent
 from launch.substitutions import LaunchConfiguration
+from launch.utilities.signal_management import AsyncSafeSignalManager
 from launch_ros.actions import Node
 
 from launch import LaunchDescription
@@ -47,6 +58,8 @@ EXIT_REFUSED = 2
 #: A node that dies this soon after starting, this many times in a row, is crash-looping.
 QUICK_EXIT_S = 10.0
 QUICK_EXITS = 3
+#: Exit codes of a node stopped by SIGINT or SIGTERM (its own 128 + n, or killed by it).
+STOPPED_BY_SIGNAL = frozenset({130, 143, -signal.SIGINT, -signal.SIGTERM})
 
 
 def _config() -> str:
@@ -101,13 +114,17 @@ class _Watch:
 
 def _coordinator_done(event, context):  # noqa: ANN001, ANN202 - launch API
     """The experiments are over: stop the team; a failure makes `ros2 launch` exit 1."""
-    if context.is_shutdown:
-        return None
+    if context.is_shutdown or _SIGNALS.received:
+        return None  # the launch itself was interrupted: the coordinator's 130 is expected
     if event.returncode == EXIT_REFUSED:
         # Whichever node of a second team sees the first one's first refuses; say it alike.
         raise RuntimeError(f'coordinator_node refused to start (exit code {EXIT_REFUSED}; its '
                            'reason is printed above); not restarting it, stopping the launch')
-    if event.returncode not in (0, 130, 143):
+    if event.returncode in STOPPED_BY_SIGNAL:
+        raise RuntimeError(f'coordinator_node was stopped by a signal (exit code '
+                           f'{event.returncode}) before the experiments were done; stopping '
+                           'the launch (completed trials are kept)')
+    if event.returncode != 0:
         # An exception in an event handler is how a launch file makes `ros2 launch` exit 1.
         raise RuntimeError(f'the experiments failed: coordinator_node exited with code '
                            f'{event.returncode} (its error is printed above)')
@@ -140,6 +157,8 @@ def _team(context):  # noqa: ANN001, ANN202 - launch API
     """Build the team's nodes from the launch arguments."""
     def arg(name: str) -> str:
         return LaunchConfiguration(name).perform(context)
+
+    _SIGNALS.context = context
 
     robots = arg('robots').split()
     if not robots:
@@ -201,23 +220,70 @@ def _team(context):  # noqa: ANN001, ANN202 - launch API
     return actions
 
 
-def _no_stray_keyboard_interrupt() -> None:
-    """Let launch alone handle Ctrl-C in this process.
+class _Signals:
+    """SIGINT and SIGTERM of the `ros2 launch` process: both stop the team cleanly.
 
-    launch reads SIGINT from a wakeup fd, but leaves Python's default handler in place, which
-    also raises KeyboardInterrupt into whatever task runs at that instant. With two quick
-    Ctrl-C presses it landed in the SIGINT-to-SIGTERM timer of a node: that task died, never
-    completed, and `ros2 launch` never ended. A no-op handler keeps the wakeup fd (it is
-    written for any Python-level handler) and drops the stray exception.
+    Ctrl-C: launch reads SIGINT from a wakeup fd, but leaves Python's default handler in
+    place, which also raises KeyboardInterrupt into whatever task runs at that instant. With
+    two quick Ctrl-C presses it landed in the SIGINT-to-SIGTERM timer of a node: that task
+    died, never completed, and `ros2 launch` never ended. A handler that only records the
+    signal keeps the wakeup fd (it is written for any Python-level handler) and drops the
+    stray exception.
+
+    SIGTERM: Jazzy's launch installs no Python handler for it, so the default action killed
+    `ros2 launch` at once and left every node running (ros2/launch#666); and once a handler
+    is installed, launch's own reaction cancels its run without stopping a process. So the
+    launch's signal manager is told to treat SIGTERM as a shutdown that sends each node a
+    SIGINT (a Ctrl-C that reached only the launch), and when the launch has cleaned up, the
+    process ends by the same SIGTERM, so its parent sees what happened (status 143).
     """
-    if (threading.current_thread() is threading.main_thread()
-            and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
-        signal.signal(signal.SIGINT, lambda signum, frame: None)
+
+    def __init__(self) -> None:
+        self.received: int | None = None
+        self.context = None  # the LaunchContext, once the team is built
+
+    def install(self) -> None:
+        """Install the handlers (main thread of a running launch only; else nothing)."""
+        if threading.current_thread() is not threading.main_thread():
+            return
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            signal.signal(signal.SIGINT, self._record)
+        # The manager of the running LaunchService; None for --show-args or outside a run.
+        manager = getattr(AsyncSafeSignalManager, '_AsyncSafeSignalManager__current', None)
+        if manager is None or signal.getsignal(signal.SIGTERM) is self._record:
+            return
+        manager.handle(signal.SIGTERM, self._on_sigterm)
+        signal.signal(signal.SIGTERM, self._record)
+        atexit.register(self._end_by_sigterm)
+
+    def _record(self, signum: int, frame: object) -> None:  # noqa: ARG002 - signal API
+        self.received = self.received or signum
+
+    def _on_sigterm(self, signum: int) -> None:
+        """In launch's event loop: stop every node as a Ctrl-C would, once."""
+        if self.context is None or self.context.is_shutdown:
+            return
+        launch.logging.get_logger('launch').warning(
+            'SIGTERM: stopping every node as a Ctrl-C would (SIGINT to each)')
+        self.context.emit_event_sync(ShutdownEvent(reason='SIGTERM', due_to_sigint=False))
+
+    def _end_by_sigterm(self) -> None:
+        """At exit, after a SIGTERM: end by it, so the parent reads 'terminated' (143)."""
+        if self.received != signal.SIGTERM:
+            return
+        logging.shutdown()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+
+_SIGNALS = _Signals()
 
 
 def generate_launch_description():  # noqa: ANN201
     """The team's launch description."""
-    _no_stray_keyboard_interrupt()
+    _SIGNALS.install()
     suite = _settings()
 
     def config_says(key: str) -> str:

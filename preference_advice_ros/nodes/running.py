@@ -8,7 +8,8 @@
   own (`SignalHandlerOptions.NO`): rclpy's shuts the context down from another thread at the
   signal, under executors still spinning (a wait set built on a context just shut down raised
   RCLError out of `spin`, exit 1), so `NodeMain.spin` waits in short slices instead, and the
-  signal is seen between them.
+  signal is seen between them: while spinning it is only recorded, never raised inside a
+  callback or inside rclpy's C++ (where it became a SystemError and a crash).
 - `init_ros`: `rclpy.init` with the reason in one line instead of an RCLError traceback when
   the ROS arguments are wrong (a params file that is missing or is not valid YAML).
 - `claim_name`: a node refuses to serve under a full name that a live node already serves in
@@ -33,7 +34,7 @@ import sys
 import threading
 import time
 import traceback
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
 
 import rclpy
@@ -89,13 +90,28 @@ class Interrupts:
 
         self.received: list[int] = list(EARLY_SIGNALS)
         self._quiet = False
+        self._deferred = False
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._handle)
 
     def _handle(self, signum: int, frame: Any) -> None:  # noqa: ARG002 - signal handler
         self.received.append(signum)
-        if len(self.received) == 1 and not self._quiet:
+        if len(self.received) == 1 and not self._quiet and not self._deferred:
             raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    @contextlib.contextmanager
+    def deferred(self) -> Iterator[None]:
+        """Inside, signals are only recorded; the caller checks `received` and stops.
+
+        An exception raised by a Python handler while rclpy's C++ builds a request's
+        Python object (a service taking a request as the signal lands) comes out as a
+        SystemError instead, and the node died with a traceback on a plain Ctrl-C.
+        """
+        self._deferred = True
+        try:
+            yield
+        finally:
+            self._deferred = False
 
     def quiet(self) -> None:
         """From now on only count signals (the node is cleaning up and will exit)."""
@@ -373,8 +389,11 @@ class NodeMain:
         is taken at once; only an idle node wakes, 1 / SPIN_SLICE_S times a second.
         """
         context = executor.context
-        while context.ok():
-            executor.spin_once(timeout_sec=SPIN_SLICE_S)
+        with self.interrupts.deferred():
+            while context.ok() and not self.interrupts.received:
+                executor.spin_once(timeout_sec=SPIN_SLICE_S)
+        if self.interrupts.received:
+            raise KeyboardInterrupt(signal.Signals(self.interrupts.received[0]).name)
 
     def start(self, make: Callable[[], Node], executors: int = 1) -> Any:
         """Initialise rclpy with the arguments, make the executors, then build the node.

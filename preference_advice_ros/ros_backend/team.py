@@ -200,7 +200,7 @@ class Team:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the launcher; return the coordinator's exit code (130 on Ctrl-C)."""
+    """Run the launcher; return the coordinator's exit code (130 on Ctrl-C, 143 on SIGTERM)."""
     args = parser().parse_args(list(argv) if argv is not None else None)
     for name in ('trials', 'runs', 'max_iterations', 'respawn_max', 'respawn_delay'):
         if getattr(args, name) < 0:
@@ -226,15 +226,21 @@ def main(argv: Sequence[str] | None = None) -> int:
                  if args.exp else '; Ctrl-C to stop') + f'; {profiles.describe(config)}',
               flush=True)
         team = Team(args, config)
-        previous = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(
-            KeyboardInterrupt()))
+        stopped_by: list[int] = []
+
+        def on_sigterm(signum: int, frame: object) -> None:  # noqa: ARG001 - signal API
+            stopped_by.append(signum)
+            raise KeyboardInterrupt  # the same clean stop as a Ctrl-C
+
+        previous = signal.signal(signal.SIGTERM, on_sigterm)
         code = 130
         try:
             team.start()
             code = team.watch()
         except KeyboardInterrupt:
             print('[team] interrupted; stopping every node', flush=True)
-            code = 130
+            # 128 + the signal, as a shell reports it: 130 for Ctrl-C, 143 for SIGTERM.
+            code = 128 + (stopped_by[0] if stopped_by else signal.SIGINT)
         finally:
             # A second Ctrl-C must not leave nodes behind: stopping is bounded anyway
             # (SIGINT, SIGTERM, SIGKILL, each after a timeout).

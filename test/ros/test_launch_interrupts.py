@@ -9,7 +9,9 @@ launch stops with one message.
 
 from __future__ import annotations
 
+import os
 import re
+import signal
 import time
 from pathlib import Path
 
@@ -71,6 +73,75 @@ def test_ctrl_c_on_ros2_launch_ends_every_node_cleanly(install: Path, tmp_path: 
     assert re.search(r'interrupted (after 0 of 3 jobs|\(\w+ of the call in flight\)); '
                      r'completed trials are kept', output), output
     assert len(re.findall(r'process has died', output)) == 1, output
+
+
+def _started(output: str, executable: str) -> list[int]:
+    """The pids launch reported for `executable` (`[INFO] [robot_node-2]: process started`)."""
+    return [int(pid) for pid in re.findall(
+        rf'\[{executable}-\d+\]: process started with pid \[(\d+)\]', output)]
+
+
+def _gone(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    return False
+
+
+def test_sigterm_on_ros2_launch_stops_every_node_like_ctrl_c(install: Path, tmp_path: Path,
+                                                            wait_until):
+    # SIGTERM to ros2 launch alone, as timeout, systemd and docker stop send it: no node may
+    # outlive it, every node ends cleanly, the launch's files go, and it ends by SIGTERM.
+    launch_tmp = tmp_path / 'tmp'
+    launch_tmp.mkdir()
+    with reserved_domain() as domain:
+        env = user_env(install, domain)
+        env['HOME'] = str(tmp_path)
+        env['TMPDIR'] = str(launch_tmp)
+        launch = Shell(LONG, env, tmp_path, 'ros2 launch')
+        try:
+            launch.wait_for_line(r'no_advice trial 0 run 1:', 300)
+            nodes = [pid for name in ('world_node', 'robot_node', 'coordinator_node')
+                     for pid in _started(launch.output, name)]
+            assert len(nodes) == 6, launch.output
+            os.kill(launch.pid, signal.SIGTERM)
+            code = launch.wait(90)
+            wait_until(lambda: all(_gone(pid) for pid in nodes), 30,
+                       'every node to exit after the launch ended')
+        finally:
+            launch.stop()
+            run('ros2 daemon stop', env, tmp_path)
+    output = launch.output
+    assert no_tracebacks(output) == [], output
+    assert code == -signal.SIGTERM, output  # ended by the SIGTERM: 143 in a shell
+    assert 'SIGTERM: stopping every node as a Ctrl-C would' in output, output
+    assert output.count('process has finished cleanly') == 5, output
+    assert re.search(r'coordinator_node-\d+\]: process has died \[pid \d+, exit code 130,',
+                     output), output
+    assert list(launch_tmp.iterdir()) == [], 'the launch left its parameter files behind'
+
+
+def test_a_coordinator_stopped_alone_fails_the_launch(install: Path, tmp_path: Path):
+    with reserved_domain() as domain:
+        env = user_env(install, domain)
+        env['HOME'] = str(tmp_path)
+        launch = Shell(LONG, env, tmp_path, 'ros2 launch')
+        try:
+            launch.wait_for_line(r'no_advice trial 0 run 1:', 300)
+            (coordinator,) = _started(launch.output, 'coordinator_node')
+            os.kill(coordinator, signal.SIGTERM)
+            code = launch.wait(90)
+        finally:
+            launch.stop()
+            run('ros2 daemon stop', env, tmp_path)
+    output = launch.output
+    assert no_tracebacks(output) == [], output
+    assert code == 1, output  # not 0: the experiments did not finish
+    assert ('coordinator_node was stopped by a signal (exit code 143) before the experiments '
+            'were done; stopping the launch') in output, output
+    assert output.count('process has finished cleanly') == 5, output  # the rest of the team
+    assert not (tmp_path / 'results' / 'exp1' / 'runs.csv').exists()
 
 
 def test_a_node_that_keeps_dying_at_start_stops_the_launch_once(install: Path,

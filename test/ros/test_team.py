@@ -106,7 +106,7 @@ def test_sigterm_stops_the_launcher_and_every_node(spawn_python, tmp_path, wait_
     pids = [int(m) for m in re.findall(r'\] \S+ started, pid (\d+)', team.output)]
     assert len(pids) == 5
     team.popen.send_signal(signal.SIGTERM)  # what systemd, docker stop and kill send
-    assert team.wait(timeout=60) == 130, team.output
+    assert team.wait(timeout=60) == 143, team.output  # 128 + SIGTERM, as a shell reports it
     assert '[team] interrupted; stopping every node' in team.output
     wait_until(lambda: all(_gone(p) for p in pids), 10, 'every node process to exit')
 
