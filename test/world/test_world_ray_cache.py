@@ -32,7 +32,9 @@ def _trajectory(arena, seed, forget, iterations=600):
 
 
 @pytest.mark.parametrize('options', [{}, {'done_robots_act': True, 'rays_detect_robots': False},
-                                     {'rays_detect_items': False}])
+                                     {'rays_detect_items': False}, {'sensing': 'exact'},
+                                     {'sensing': 'exact', 'done_robots_act': True,
+                                      'rays_detect_robots': False, 'rays_detect_items': False}])
 def test_cached_hits_give_the_same_run(make_arena, options):
     config = ArenaConfig(**options)
     cached, plain = make_arena(ROBOT_TYPES, config), make_arena(ROBOT_TYPES, config)
