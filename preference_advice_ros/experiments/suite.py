@@ -249,16 +249,20 @@ class _Progress:
     def update(self, ident: int, run: int, runs: int, iterations: int, steps: int) -> None:
         self.iterations += iterations
         self.steps += steps
-        self.runs_done += 1
         job = self.jobs.get(ident)
         if job is not None:
-            self.learn(job, run, steps)
             first = self.next_run[ident]
+            # A job rerun after its worker died reports its first runs again: they are
+            # work done (robot-steps), not runs done.
             if run + 1 > first:
+                self.learn(job, run, steps)
+                self.runs_done += run + 1 - first
                 counts = self.pending[_signature(job)]
                 for done in range(first, run + 1):
                     counts[done] -= 1
                 self.next_run[ident] = run + 1
+        else:
+            self.runs_done += 1
         if self.bar is None:
             return
         elapsed = max(time.perf_counter() - self.start, 1e-9)
@@ -295,6 +299,8 @@ def run_suite(options: SuiteOptions,
     if options.factory is None:
         backends.get_backend(options.backend)  # fail early, naming the problem
     check_backend(options.backend, options.jobs, options.factory, options.scheduler)
+    if options.scheduler and options.factory is None:
+        executor.check_scheduler(options.scheduler)  # refused before --out is touched
     with executor.sigterm_as_interrupt(), _lock(options.out):
         return _run_locked(options, say, start)
 
@@ -319,14 +325,18 @@ def prepare_out(out: Path) -> None:
     Raises:
         OutputError: If it is a file, under a file, or cannot be created or written.
     """
-    if out.exists() and not out.is_dir():
-        raise OutputError(f'--out {out} is a file, not a folder')
     try:
+        if out.exists() and not out.is_dir():
+            raise OutputError(f'--out {out} is a file, not a folder')
         out.mkdir(parents=True, exist_ok=True)
     except (FileExistsError, NotADirectoryError):
         parent = next((p for p in out.parents if p.exists() and not p.is_dir()), out.parent)
         raise OutputError(f'--out {out}: {parent} is a file, not a folder') from None
     except OSError as error:
+        if error.errno == errno.ENAMETOOLONG:  # longer than PATH_MAX, or a name than NAME_MAX
+            shown = str(out) if len(str(out)) <= 80 else f'{str(out)[:60]}...'
+            raise OutputError(f'--out {shown} ({len(str(out))} characters) cannot be a folder '
+                              f'here: {error.strerror}') from None
         raise OutputError(f'--out {out} cannot be created: {error.strerror}') from None
     if not os.access(out, os.W_OK | os.X_OK):
         raise OutputError(f'--out {out} is not writable')
@@ -440,12 +450,15 @@ def run_plans(plans: Sequence[Plan], n_jobs: int, backend: str, progress_bar: bo
     needs: dict[int, set[int]] = {}
     others: list[str] = []
     differences: list[str] = []
+    # An expert's fingerprint holds its seed derived from --seed: listed after the trials'
+    # differences, which name the argument as the user gave it.
+    derived: list[str] = []
     known: list[tuple[jobs.ExpertJob | jobs.TrialJob, list[int]]] = []
 
     def kept_or_todo(job: jobs.ExpertJob | jobs.TrialJob, status: Any, folder: str, name: str,
                      again: str, iterations: list[int] | None) -> bool:
         """Keep a job's valid file (True), else queue the job, saying why (False)."""
-        nonlocal kept, differences
+        nonlocal kept
         if status.state == 'ok':
             kept += 1
             known.append((job, iterations or []))
@@ -454,7 +467,8 @@ def run_plans(plans: Sequence[Plan], n_jobs: int, backend: str, progress_bar: bo
             say(f'{name}: {status.reason}; {again}')
         elif status.state == 'other':
             others.append(folder)
-            differences += _differences(status.fingerprint, job.fingerprint)
+            into = derived if isinstance(job, jobs.ExpertJob) else differences
+            into += _differences(status.fingerprint, job.fingerprint)
         todo.append(job)
         return False
 
@@ -478,7 +492,7 @@ def run_plans(plans: Sequence[Plan], n_jobs: int, backend: str, progress_bar: bo
         for ident, deps in the_plan.needs.items():
             needs[ident] = {expert_ident[k] for k in deps if expert_ident[k] in pending_experts}
     if others:
-        differences = list(dict.fromkeys(differences))
+        differences = list(dict.fromkeys(differences + derived))
         if not overwrite:
             raise _conflict(where, others, differences)
         say(f'--overwrite: replacing {len(others)} result(s) in {where} made with other '

@@ -9,10 +9,12 @@ the parameter, and exit code 2.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import yaml
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
@@ -31,6 +33,66 @@ class ParameterError(ValueError):
         self.parameter = parameter
         self.reason = reason
         super().__init__(f'{node_name}: parameter {parameter!r}: {reason}')
+
+
+class ParamsFileError(ParameterError):
+    """A `--params-file` that rcl read without complaint but that sets no parameter."""
+
+    def __init__(self, path: str, reason: str) -> None:
+        ValueError.__init__(self, f'parameter file {path} {reason}')
+        self.node_name = ''
+        self.parameter = '--params-file'
+        self.reason = reason
+
+
+#: What a ROS parameter file holds, for the messages.
+_PARAMS_FILE_SHAPE = ('a ROS parameter file maps node names (or /**) to a `ros__parameters:` '
+                      'mapping')
+
+
+def _holds_parameters(value: Any) -> bool:
+    """A node's entry: `ros__parameters`, or namespaces nesting down to one."""
+    if not isinstance(value, dict) or not value:
+        return False
+    return 'ros__parameters' in value or all(_holds_parameters(v) for v in value.values())
+
+
+def params_file_problem(path: str) -> str:
+    """Why the YAML file `path` is not a ROS parameter file, or '' (also when unreadable).
+
+    rcl refuses most such files itself; it takes an empty file, a scalar, `{}` and a node
+    without `ros__parameters` as setting nothing, and the node then ran on its defaults.
+    """
+    try:
+        with open(path, encoding='utf-8') as handle:
+            data = yaml.safe_load(handle)
+    except (OSError, UnicodeError, yaml.YAMLError):
+        return ''  # rcl has said so already, or will
+    if data is None:
+        return f'is empty, so it sets no parameter ({_PARAMS_FILE_SHAPE})'
+    if not isinstance(data, dict):
+        return (f'holds {str(data)[:40]!r} (a {type(data).__name__}), not parameters '
+                f'({_PARAMS_FILE_SHAPE})')
+    if not data:
+        return f'is an empty mapping, so it sets no parameter ({_PARAMS_FILE_SHAPE})'
+    for key, value in data.items():
+        if not _holds_parameters(value):
+            return (f'sets no parameter of {key!r}: it holds no `ros__parameters:` mapping '
+                    f'({_PARAMS_FILE_SHAPE})')
+    return ''
+
+
+def check_params_files(args: Sequence[str]) -> None:
+    """Refuse a `--params-file` among `args` that is valid YAML but sets no parameter.
+
+    Raises:
+        ParamsFileError: Naming the file and what is wrong with it.
+    """
+    for i, arg in enumerate(args[:-1]):
+        if arg == '--params-file':
+            reason = params_file_problem(args[i + 1])
+            if reason:
+                raise ParamsFileError(args[i + 1], reason)
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,8 +137,10 @@ def declare(node: Node, specs: Sequence[Spec]) -> dict[str, Any]:
 
     Raises:
         ParameterError: If a value (from YAML or the command line) is out of range, has the
-            wrong type, or is not one of a string parameter's choices.
+            wrong type, or is not one of a string parameter's choices, or if the process was
+            given a parameter file that sets nothing (`ParamsFileError`).
     """
+    check_params_files(sys.argv)  # a node's own process: its ROS arguments are its argv
     values: dict[str, Any] = {}
     for spec in specs:
         try:

@@ -26,14 +26,45 @@ instead (exact.py, `ExactWorld`: this class's interface, body numbering and answ
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import contextlib
+import ctypes
+import os
+import sys
+from collections.abc import Iterator, Sequence
 from operator import itemgetter
 
 import numpy as np
-import pybullet as p
 
 from preference_advice_ros.world.bodies import ITEM, OBSTACLE, ROBOT, TERRAIN, WALL
 from preference_advice_ros.world.config import BODY_SHAPES
+
+
+@contextlib.contextmanager
+def _quiet_stderr() -> Iterator[None]:
+    """File descriptor 2 on /dev/null: pybullet's import prints a build-time banner there.
+
+    It broke into the progress bar (on stderr too). C's stdio is flushed before fd 2 is put
+    back. Without an fd 2 (a daemon) nothing is changed.
+    """
+    sys.stderr.flush()
+    try:
+        saved = os.dup(2)
+    except OSError:
+        yield
+        return
+    try:
+        with open(os.devnull, 'wb') as null:
+            os.dup2(null.fileno(), 2)
+        yield
+    finally:
+        with contextlib.suppress(AttributeError, OSError):
+            ctypes.CDLL(None).fflush(None)
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
+with _quiet_stderr():
+    import pybullet as p
 
 BODY_HEIGHT = 0.2
 RAY_HEIGHT = 0.1
