@@ -11,7 +11,9 @@ Topic:
                                      reset and step (every `publish_every` steps)
 
 A thin adapter over `ForagingArena` built exactly as the embedded runner builds it
-(`experiments.backends.make_arena`), so the same seed gives the same run bit for bit.
+(`experiments.backends.make_arena`), so the same seed gives the same run bit for bit. Every
+`arena.<key>` of config/arena.yaml is a read-only parameter with its description and allowed
+values from `ArenaConfig`; `arena.sensing` (pybullet or exact) picks the ray caster.
 `publish_every` takes effect at once when set; the other parameters are read-only (a
 coordinator configures each trial's arena through world/configure). arena_state numbers
 runs from 1, as runs.csv does.

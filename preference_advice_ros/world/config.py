@@ -157,9 +157,10 @@ class ArenaConfig:
         'pybullet', SENSINGS,
         """What casts the rays: 'pybullet' (Bullet's ray test, every published result) or
         'exact' (exact ray-circle and ray-wall intersection compiled with numba, world/exact.py;
-        project choice, for speed). Both follow every ray rule; they differ only where Bullet's
-        error (about 3e-5 m, more for grazing rays) decides a distance bin or a hit, about 1e-5
-        of the rays. `body_shape` only matters to pybullet.""")
+        project choice, for speed). Both follow every ray rule; they read differently only where
+        Bullet's error decides a distance bin or a hit (its 2 mm of hit-or-miss slack at a
+        circle, its distance error at a bin edge): 3e-4 of the rays of random runs.
+        `body_shape` only matters to pybullet.""")
 
     def __post_init__(self) -> None:
         positive = ('size', 'obstacle_diameter', 'zone_diameter', 'item_diameter',
