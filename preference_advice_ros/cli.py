@@ -21,6 +21,8 @@ COMMANDS: dict[tuple[str, ...], tuple[str, str]] = {
     ('render',): ('preference_advice_ros.world.render', 'draw the arena (Fig. 1)'),
     ('bench', 'core'): ('preference_advice_ros.core.bench', 'benchmark the learning core'),
     ('bench', 'world'): ('preference_advice_ros.world.bench', 'benchmark the arena'),
+    ('bench', 'sensing'): ('preference_advice_ros.world.bench_sensing',
+                           'compare the exact ray caster with pybullet, time both'),
     ('bench', 'experiments'): ('preference_advice_ros.experiments.bench',
                                'estimate the paper-scale suite time'),
     ('bench', 'ros'): ('preference_advice_ros.tools.bench', 'benchmark the ROS team'),
