@@ -298,7 +298,7 @@ class PreferenceAdvice(_Counters):
         self._capacity = 0
         self._allocate(8, np.zeros(self._n_meta_states * 3),
                        np.zeros(self._n_meta_states * 3, dtype=np.int64))
-        self._no_tables = (np.zeros(0, dtype=np.int64), [])
+        self._no_tables = ((np.zeros(0, dtype=np.uint32),), [])  # no table is read
         self.begin_run()
 
     requested_steps = _in_buffer(_k.I_REQUESTED_STEPS, 'Steps at which advisers were polled.')
@@ -408,11 +408,8 @@ class PreferenceAdvice(_Counters):
 
     def meta_state(self, psi_o: float, adviser_more_confident: bool, visits: int) -> int:
         """Return the index of the meta state (psi_o, psi_m > psi_o, 1 / v)."""
-        v = visits if visits >= 1 else 1
-        exp_bin = int(self._eb / v)
-        if exp_bin >= self._eb:
-            exp_bin = self._eb - 1
-        return int(_k._meta_state(psi_o, adviser_more_confident, exp_bin, self._pb, self._eb))
+        exp_bin = _k.experience_bin(float(visits if visits >= 1 else 1), self._eb)
+        return int(_k.meta_state(psi_o, adviser_more_confident, exp_bin, self._pb, self._eb))
 
     # --- Algorithm 1 -------------------------------------------------------------------
 
@@ -437,15 +434,14 @@ class PreferenceAdvice(_Counters):
         fw[_k.F_VISITS] = visits
         return self._run(state, advisers, rng, probs, self._no_tables, 0)[0]
 
-    def decide_local(self, state: int, tables: tuple[np.ndarray, list[float]],
+    def decide_local(self, state: int, tables: tuple[tuple[np.ndarray, ...], list[float]],
                      advisers: Sequence[Adviser], rng: RandomSource) -> tuple[Decision, int]:
         """`decide` for an advisee and advisers whose tables are at hand; samples the action.
 
         Args:
             state: The advisee's state.
-            tables: (`kernels.table_addresses` of the Q tables and temperature visit counts,
-                [p_min, modified, fill] per table), the advisee's first, then one per
-                adviser in `advisers` order (the caller keeps the arrays alive).
+            tables: (the learners' `tables` arrays, [p_min, modified, fill] per table),
+                the advisee's first, then one per adviser in `advisers` order.
             advisers: The advisers (their names; their answers come from the tables).
             rng: The advisee's own `RandomStream` (the action's draw is the last).
 
@@ -455,7 +451,7 @@ class PreferenceAdvice(_Counters):
         action = self.act_local(state, tables, advisers, rng)[0]
         return self._decision(advisers, None), action
 
-    def act_local(self, state: int, tables: tuple[np.ndarray, list[float]],
+    def act_local(self, state: int, tables: tuple[tuple[np.ndarray, ...], list[float]],
                   advisers: Sequence[Adviser], rng: RandomSource) -> tuple[int, int]:
         """`decide_local` without the record: returns the action and the decision's serial.
 
@@ -470,7 +466,7 @@ class PreferenceAdvice(_Counters):
             self._set_local_tables(tables, advisers)
         buffer, start = rng.window(self._window)  # type: ignore[attr-defined]
         # Every answer comes from a table: one call, which always completes.
-        result = _k.decide_with_tables(self._bufs, buffer, state, start)
+        result = _k.decide_with_tables(self._fw, self._iw, buffer, tables[0], state, start)
         rng.advance((result >> 16) & 0xFFFF)  # type: ignore[attr-defined]
         polled = (result >> 32) & 0xFFFF
         if polled:
@@ -484,9 +480,9 @@ class PreferenceAdvice(_Counters):
         self._local_advisers = advisers
         return (result & 0xFFFF) - 1, serial
 
-    def _set_local_tables(self, tables: tuple[np.ndarray, list[float]],
+    def _set_local_tables(self, tables: tuple[tuple[np.ndarray, ...], list[float]],
                           advisers: Sequence[Adviser]) -> None:
-        """Lay the tables' parameters, the advisers' omega and the kernel's row out."""
+        """Lay the tables' parameters and the advisers' omega out in the kernel's buffers."""
         m = len(advisers)
         if tables[1] is not self._tab_par:  # new tables: their policies' parameters
             if m > self._capacity:
@@ -494,7 +490,7 @@ class PreferenceAdvice(_Counters):
             at = self._at[_k.I_AT_TAB_PAR]
             self._fw[at:at + len(tables[1])] = tables[1]
             self._tab_par = tables[1]
-        fw, iw, relevance = self._fw, self._iw, self._relevance
+        fw, relevance = self._fw, self._relevance
         self._sync()  # the omega of the advisers before
         names = self._omega_names = [a.name for a in advisers]
         at_omega = self._at_omega
@@ -504,9 +500,6 @@ class PreferenceAdvice(_Counters):
         self._omega_tables = tables if unique else None
         self._omega_writes = relevance.writes
         self._omega_unknown = sum(not dict.__contains__(relevance, x) for x in names)
-        tabs = tables[0]
-        self._bufs = np.array([fw.ctypes.data, fw.size, iw.ctypes.data, iw.size,
-                               tabs.ctypes.data, tabs.size, m], dtype=np.int64)
         self._window = 3 * m + 3  # numbers enough for any decision
 
     def local_decision(self, serial: int) -> Decision:

@@ -31,7 +31,7 @@ from preference_advice_ros.core.checkpoint import (
     write_checkpoint,
 )
 from preference_advice_ros.core.interfaces import Advice, Adviser, ExchangeStats
-from preference_advice_ros.core.kernels import learn_step, own_action, table_addresses
+from preference_advice_ros.core.kernels import learn_step, own_action
 from preference_advice_ros.core.learner import TabularLearner
 from preference_advice_ros.core.mechanisms import make_mechanism
 from preference_advice_ros.core.params import (
@@ -122,7 +122,7 @@ class RobotAgent:
         self._va = self.learner._va
         self._tva = self.learner._tva  # v_t(s) of the temperature and eq 17 (visit_count)
         self._sarsa = self.learner.params.method == 'sarsa'
-        self._kernel_row = self.learner.kernel_row
+        self._arrays = self.learner.tables  # every table, the kernels' argument
         self._kernel_floats = self.learner.kernel_floats
         self._learn_step = learn_step
         self._needs_stats = self.mechanism.needs_stats
@@ -185,7 +185,7 @@ class RobotAgent:
             if not self.frozen:
                 s, a = pending
                 if not self._sarsa:  # the update and the visit count in one compiled call
-                    self._learn_step(self._kernel_row, self._kernel_floats, s, a, reward,
+                    self._learn_step(self._arrays, self._kernel_floats, s, a, reward,
                                      state, terminal)
                     return
                 learner = self.learner
@@ -230,7 +230,7 @@ class RobotAgent:
         tables = self._local and self._tables(advisers)
         if self._plain or tables:
             if self._plain:  # NoAdvice.decide would return p_o(s) as it is
-                action = own_action(self._kernel_row, self._policy_floats, state, rng.random(),
+                action = own_action(self._arrays, self._policy_floats, state, rng.random(),
                                     self._probs)
                 serial = -1  # the record is Decision(p_o(s)), p_o(s) in self._probs
             else:
@@ -304,11 +304,10 @@ class RobotAgent:
         if not all(type(a) is RobotAgent and a._n == self._n for a in advisers):
             return None
         learners = [self.learner, *(a.learner for a in advisers)]  # type: ignore[attr-defined]
-        arrays = (tuple(x.q.reshape(-1) for x in learners),
-                  tuple(x.temperature_visits for x in learners))
-        # The addresses, the parameters, and the arrays themselves (kept alive with them).
-        tables = (table_addresses(*arrays), [v for x in learners for v in x.policy_params],
-                  arrays)
+        # The tables themselves (the kernel reads them through the tuple) and the policies'
+        # parameters.
+        tables = (tuple(x.tables for x in learners),
+                  [v for x in learners for v in x.policy_params])
         self._tables_of = (key, tables)
         return tables
 

@@ -19,8 +19,9 @@ Advisers are polled lazily, in relevance order, as the paper says: an adviser wh
 is not known yet makes the kernel undo what it changed and return the adviser's slot; the
 caller asks that adviser and calls again (the kernel is a pure function of its buffers, so
 the second call repeats the first's steps exactly). Local advisers (`RobotAgent`s in the
-same process) are read straight from their Q tables, so the embedded runner decides in one
-call.
+same process) are read straight from their tables, which reach the kernel as arrays (one
+`learner_tables` array per learner, the advisee's and its advisers' in a tuple): no kernel
+sees a memory address, and every table it reads is held by its caller for the call.
 """
 
 from __future__ import annotations
@@ -28,8 +29,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import carray, njit, types
-from numba.core.extending import intrinsic
+from numba import njit
 
 # A subnormal Q gap would make tau infinite and inf * 0 = NaN: cap it (still greedy).
 TAU_MAX = 1e300
@@ -254,15 +254,13 @@ def answer(q: np.ndarray, tv: np.ndarray, s: int, p_min: float, modified: bool, 
 
 
 @njit(cache=True)
-def own_action(lt: np.ndarray, pp: np.ndarray, s: int, u: float, out: np.ndarray) -> int:
-    """A learner's p(s, .) into out (`policy`, tables as `learner_row`) and the action u picks.
+def own_action(t: np.ndarray, pp: np.ndarray, s: int, u: float, out: np.ndarray) -> int:
+    """A learner's p(s, .) (`policy`) into out and the action u picks.
 
-    pp: the policy's parameters (p_min, modified, fill).
+    t: the learner's `learner_tables`; pp: its policy's parameters (p_min, modified, fill).
     """
-    states = lt[L_STATES]
-    q = carray(_float32_at(lt[L_Q]), (states * lt[L_N],))
-    tv = carray(_uint32_at(lt[L_UPDATES] if lt[L_UPDATES] != 0 else lt[L_VISITS]), (states,))
-    _policy(q, tv, s, pp[0], pp[1] != 0.0, pp[2], out, np.empty(out.shape[0]))
+    _policy(q_table(t), temperature_visits(t), s, pp[0], pp[1] != 0.0, pp[2], out,
+            np.empty(out.shape[0]))
     return sample(out, u)
 
 
@@ -277,12 +275,14 @@ def sample(p: np.ndarray, u: float) -> int:
     return p.shape[0] - 1
 
 
-# --- the learning update (eqs 4 and 5) ------------------------------------------------------
+# --- a learner's tables -------------------------------------------------------------------
 
-# A learner's tables reach the kernels as one int64 row (`learner_row`): the addresses of Q
-# (float32 [S * n]), of the visit counts v_t(s) and, when they exist, of the per (s, a) and per
-# state update counts (uint32; 0 = none), then S, n and the rule's flags.
-(L_Q, L_VISITS, L_SA, L_UPDATES, L_STATES, L_N, L_SARSA, L_EARLIER, L_COLUMNS) = range(9)
+# A learner keeps its tables in one uint32 array (`learner_tables`), so that one argument
+# carries them into a kernel: a header (these slots), then Q (float32 bits, [S * n]), the
+# visit counts v_t(s) [S] and, when the rule keeps them, the per (s, a) and per state update
+# counts (their offsets; 0 = none). The learner's numpy arrays are views of it.
+(T_STATES, T_ACTIONS, T_VISITS, T_SA, T_UPDATES, T_SARSA, T_EARLIER) = range(7)
+T_HEADER = 8
 MAX_COUNT = 4294967295
 # A learner's float row (`learner_floats`): gamma, alpha's exponent, then alpha for v = 0, 1,
 # ... (precomputed: a power costs more than a lookup).
@@ -291,23 +291,83 @@ MAX_COUNT = 4294967295
 _uint32_np = np.uint32
 
 
+def learner_tables(n_states: int, n_actions: int, state_action: bool, updates: bool,
+                   sarsa: bool, earlier: bool) -> np.ndarray:
+    """A zeroed tables array (header filled) for S states and n actions (see T_*)."""
+    size = T_HEADER + n_states * n_actions + n_states
+    header = np.zeros(T_HEADER, dtype=np.int64)
+    header[T_STATES], header[T_ACTIONS] = n_states, n_actions
+    header[T_VISITS] = T_HEADER + n_states * n_actions
+    if state_action:
+        header[T_SA], size = size, size + n_states * n_actions
+    if updates:
+        header[T_UPDATES], size = size, size + n_states
+    header[T_SARSA], header[T_EARLIER] = sarsa, earlier
+    if size >= MAX_COUNT:
+        raise ValueError(f'tables of {n_states} x {n_actions} are too large')
+    tables = np.zeros(size, dtype=np.uint32)
+    tables[:T_HEADER] = header
+    return tables
+
+
 @njit(cache=True)
-def td_update(lt: np.ndarray, par: np.ndarray, s: int, a: int, r: float, s_next: int,
+def _field(t: np.ndarray, slot: int) -> int:
+    return np.int64(t[slot])  # uint32 arithmetic would widen mixed sums to float
+
+
+@njit(cache=True)
+def q_table(t: np.ndarray) -> np.ndarray:
+    """Q(s, a) at s * n + a, float32 (a view of t)."""
+    return t[T_HEADER:T_HEADER + _field(t, T_STATES) * _field(t, T_ACTIONS)].view(np.float32)
+
+
+@njit(cache=True)
+def visit_counts(t: np.ndarray) -> np.ndarray:
+    """v_t(s), the visits counted in the learn phase (a view of t)."""
+    at = _field(t, T_VISITS)
+    return t[at:at + _field(t, T_STATES)]
+
+
+@njit(cache=True)
+def update_counts(t: np.ndarray) -> np.ndarray:
+    """The updates of each state, when the learner counts them (else empty)."""
+    at = _field(t, T_UPDATES)
+    return t[at:at + (_field(t, T_STATES) if at != 0 else 0)]
+
+
+@njit(cache=True)
+def state_action_counts(t: np.ndarray) -> np.ndarray:
+    """The updates of each (s, a) at s * n + a, when the learner counts them (else empty)."""
+    at = _field(t, T_SA)
+    return t[at:at + (_field(t, T_STATES) * _field(t, T_ACTIONS) if at != 0 else 0)]
+
+
+@njit(cache=True)
+def temperature_visits(t: np.ndarray) -> np.ndarray:
+    """The v_t(s) of the temperature, eq 17 and the meta state: updates when counted."""
+    return update_counts(t) if _field(t, T_UPDATES) != 0 else visit_counts(t)
+
+
+# --- the learning update (eqs 4 and 5) ------------------------------------------------------
+
+
+@njit(cache=True)
+def td_update(t: np.ndarray, par: np.ndarray, s: int, a: int, r: float, s_next: int,
               a_next: int) -> float:
-    """Eq 4 (Q-learning) or eq 5 (SARSA(0), lt[L_SARSA]) for Q(s, a); returns the new value.
+    """Eq 4 (Q-learning) or eq 5 (SARSA(0), t[T_SARSA]) for Q(s, a); returns the new value.
 
     s_next < 0: terminal (the target is r alone). alpha = 1 / (1 + v)^sigma with v = v_t(s)
-    counted so far; with per (s, a) counts (lt[L_SA]) v = the updates of (s, a), this one
-    included, or with lt[L_EARLIER] ('rcisl') the earlier ones and exponent 1. Counts
+    counted so far; with per (s, a) counts (t[T_SA]) v = the updates of (s, a), this one
+    included, or with t[T_EARLIER] ('rcisl') the earlier ones and exponent 1. Counts
     saturate at 2^32 - 1. Arithmetic in double, Q stored as float32.
     """
-    n = lt[L_N]
-    q = carray(_float32_at(lt[L_Q]), (lt[L_STATES] * n,))
+    n = _field(t, T_ACTIONS)
+    q = q_table(t)
     if s_next < 0:
         target = r
     else:
         j = s_next * n
-        if lt[L_SARSA] != 0:
+        if t[T_SARSA] != 0:
             target = r + par[P_GAMMA] * np.float64(q[j + a_next])
         else:
             hi = np.float64(q[j])
@@ -317,101 +377,53 @@ def td_update(lt: np.ndarray, par: np.ndarray, s: int, a: int, r: float, s_next:
                     hi = x
             target = r + par[P_GAMMA] * hi
     i = s * n + a
-    alpha = learning_rate(lt, par, s, a, True)
+    alpha = learning_rate(t, par, s, a, True)
     old = np.float64(q[i])
     q[i] = old + alpha * (target - old)
     return np.float64(q[i])
 
 
 @njit(cache=True)
-def learning_rate(lt: np.ndarray, par: np.ndarray, s: int, a: int, count: bool) -> float:
+def _count(counts: np.ndarray, i: int) -> int:
+    """Visit saturation: counts[i] += 1 unless at 2^32 - 1; returns the count before."""
+    v = np.int64(counts[i])
+    if v < MAX_COUNT:
+        counts[i] = _uint32_np(v + 1)
+    return v
+
+
+@njit(cache=True)
+def learning_rate(t: np.ndarray, par: np.ndarray, s: int, a: int, count: bool) -> float:
     """The learning rate of the update of (s, a) (`td_update`); count: count this update."""
-    n = lt[L_N]
-    if lt[L_SA] == 0:
-        v = np.int64(carray(_uint32_at(lt[L_VISITS]), (lt[L_STATES],))[s])
+    if t[T_SA] == 0:
+        v = np.int64(visit_counts(t)[s])
     else:  # updates of (s, a): RCISL's exp_table(s, a) counts the earlier ones
-        i = s * n + a
-        sa = carray(_uint32_at(lt[L_SA]), (lt[L_STATES] * n,))
-        v = np.int64(sa[i])
-        if v < MAX_COUNT:
-            if count:
-                sa[i] = _uint32_np(v + 1)
-            if lt[L_EARLIER] == 0:
-                v += 1
-    if count and lt[L_UPDATES] != 0:
-        ua = carray(_uint32_at(lt[L_UPDATES]), (lt[L_STATES],))
-        u = np.int64(ua[s])
-        if u < MAX_COUNT:
-            ua[s] = _uint32_np(u + 1)
+        sa = state_action_counts(t)
+        i = s * _field(t, T_ACTIONS) + a
+        v = _count(sa, i) if count else np.int64(sa[i])
+        if v < MAX_COUNT and t[T_EARLIER] == 0:
+            v += 1
+    if count and t[T_UPDATES] != 0:
+        _count(update_counts(t), s)
     if v < par.shape[0] - P_ALPHA:
         return par[P_ALPHA + v]
     return (1.0 + np.float64(v)) ** -par[P_EXPONENT]
 
 
 @njit(cache=True)
-def learn_step(lt: np.ndarray, par: np.ndarray, s: int, a: int, r: float, state: int,
+def learn_step(t: np.ndarray, par: np.ndarray, s: int, a: int, r: float, state: int,
                terminal: bool) -> None:
     """A learning robot's learn phase: `td_update` of (s, a), then v_t(state) += 1.
 
     Unless terminal: then no bootstrap and no visit (Q-learning only: SARSA(0) waits for
     the next action and calls `td_update` itself).
     """
-    td_update(lt, par, s, a, r, -1 if terminal else state, -1)
+    td_update(t, par, s, a, r, -1 if terminal else state, -1)
     if not terminal:
-        visits = carray(_uint32_at(lt[L_VISITS]), (lt[L_STATES],))
-        v = np.int64(visits[state])
-        if v < MAX_COUNT:
-            visits[state] = _uint32_np(v + 1)
+        _count(visit_counts(t), state)
 
 
 # --- Algorithm 1 ----------------------------------------------------------------------------
-
-# Tables reach the kernel as addresses (TABLE_COLUMNS int64s per table: the Q table's, the
-# visit counts', the number of states): numba unboxes a tuple of arrays ten times slower
-# than one int array, and that call overhead was most of a decision's cost. The owners keep
-# the arrays alive and never reallocate them (learner.py copies checkpoints in place).
-TABLE_COLUMNS = 3
-
-
-def _pointer_from_address(item):  # type: ignore[no-untyped-def]  # noqa: ANN001, ANN202
-    """A compiled cast of an int64 address to a pointer to `item`s (for numba's carray)."""
-
-    @intrinsic
-    def cast(typingctx, address):  # type: ignore[no-untyped-def]  # noqa: ANN001, ANN202
-        sig = types.CPointer(item)(types.int64)
-
-        def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]  # noqa: ANN001, ANN202
-            return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
-
-        return sig, codegen
-
-    return cast
-
-
-_float32_at = _pointer_from_address(types.float32)
-_uint32_at = _pointer_from_address(types.uint32)
-_float64_at = _pointer_from_address(types.float64)
-_int64_at = _pointer_from_address(types.int64)
-
-
-@njit(cache=True)
-def _table(tabs: np.ndarray, t: int, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Table t of `tabs` as (flat Q [S * n] float32, visit counts [S] uint32) views."""
-    states = tabs[TABLE_COLUMNS * t + 2]
-    return (carray(_float32_at(tabs[TABLE_COLUMNS * t]), (states * n,)),
-            carray(_uint32_at(tabs[TABLE_COLUMNS * t + 1]), (states,)))
-
-
-def table_addresses(q_tables: tuple, visit_tables: tuple) -> np.ndarray:
-    """The `tabs` array of `preference_advice` for C-contiguous float32 Q / uint32 tables."""
-    rows = []
-    for q, v in zip(q_tables, visit_tables, strict=True):
-        if q.dtype != np.float32 or v.dtype != np.uint32 or not (
-                q.flags.c_contiguous and v.flags.c_contiguous) or q.size % v.size:
-            raise ValueError('tables must be C-contiguous float32 Q and uint32 visit counts')
-        rows.extend((q.ctypes.data, v.ctypes.data, v.size))
-    return np.array(rows, dtype=np.int64)
-
 
 # Float buffer `fw`: parameters, then the blocks whose offsets the int buffer holds.
 (F_EPSILON, F_GAMMA, F_DELTA, F_RHO, F_VISITS, F_HEADER) = range(6)
@@ -445,16 +457,34 @@ def _draw(rbuf: np.ndarray, iw: np.ndarray) -> float:
     return rbuf[i]
 
 
+# --- the meta-MDP (section 3.3) --------------------------------------------------------
+
+
 @njit(cache=True)
-def _choose(meta_q: np.ndarray, s_a: int, epsilon: float, rbuf: np.ndarray,
-            iw: np.ndarray) -> int:
-    """The meta-MDP's epsilon-greedy choice; greedy ties broken at random."""
-    if _draw(rbuf, iw) < epsilon:
-        return int(_draw(rbuf, iw) * 3)
-    i = 3 * s_a
-    q0 = meta_q[i]
-    q1 = meta_q[i + 1]
-    q2 = meta_q[i + 2]
+def experience_bin(visits: float, bins: int) -> int:
+    """The experience element gamma = 1 / v_t(s) of the meta state, one of `bins` (v >= 1)."""
+    b = int(bins / visits)
+    return b if b < bins else bins - 1
+
+
+@njit(cache=True)
+def meta_state(psi_o: float, more: bool, exp_bin: int, psi_bins: int, exp_bins: int) -> int:
+    """The index of s_A = (psi_o bin, psi_m > psi_o, 1 / v bin)."""
+    psi_bin = int(psi_o * psi_bins)
+    if psi_bin >= psi_bins:
+        psi_bin = psi_bins - 1
+    return (psi_bin * 2 + (1 if more else 0)) * exp_bins + exp_bin
+
+
+@njit(cache=True)
+def random_meta_action(u: float) -> int:
+    """The epsilon-greedy policy's random action: accept, skip or cease, uniformly."""
+    return int(u * 3)
+
+
+@njit(cache=True)
+def greedy_meta_action(q0: float, q1: float, q2: float) -> int:
+    """The action of the one highest Q_A(s_A, .), or -1 when the highest is tied."""
     if q0 > q1:
         if q0 > q2:
             return 0
@@ -463,15 +493,42 @@ def _choose(meta_q: np.ndarray, s_a: int, epsilon: float, rbuf: np.ndarray,
             return 1
     if q2 > q0 and q2 > q1:
         return 2
+    return -1
+
+
+@njit(cache=True)
+def tied_meta_action(q0: float, q1: float, q2: float, u: float) -> int:
+    """One of the actions tied for the highest Q_A(s_A, .), picked uniformly by u."""
     best = max(q0, max(q1, q2))
     count = (1 if q0 == best else 0) + (1 if q1 == best else 0) + (1 if q2 == best else 0)
-    pick = int(_draw(rbuf, iw) * count)
-    for a in range(3):
-        if meta_q[i + a] == best:
+    pick = int(u * count)
+    for a, q in enumerate((q0, q1, q2)):
+        if q == best:
             if pick == 0:
                 return a
             pick -= 1
     return 2
+
+
+@njit(cache=True)
+def meta_q_learning(old: float, reward: float, gamma: float, best_next: float,
+                    updates: int) -> float:
+    """Eq 4 for the meta-MDP with alpha = 1 / `updates`: old + alpha (r + gamma max - old)."""
+    target = reward + gamma * best_next
+    return old + (target - old) / updates
+
+
+@njit(cache=True)
+def _choose(meta_q: np.ndarray, s_a: int, epsilon: float, rbuf: np.ndarray,
+            iw: np.ndarray) -> int:
+    """The meta-MDP's epsilon-greedy choice; greedy ties broken at random."""
+    if _draw(rbuf, iw) < epsilon:
+        return random_meta_action(_draw(rbuf, iw))
+    i = 3 * s_a
+    a = greedy_meta_action(meta_q[i], meta_q[i + 1], meta_q[i + 2])
+    if a >= 0:
+        return a
+    return tied_meta_action(meta_q[i], meta_q[i + 1], meta_q[i + 2], _draw(rbuf, iw))
 
 
 @njit(cache=True)
@@ -493,9 +550,8 @@ def _learn(fw: np.ndarray, iw: np.ndarray, s_a: int, a_a: int, reward: float,
     n = meta_n[i]
     meta_n[i] = n + 1
     j = 3 * s_next
-    target = reward + gamma * max(meta_q[j], max(meta_q[j + 1], meta_q[j + 2]))
-    old = meta_q[i]
-    meta_q[i] = old + (target - old) / (offset + n)
+    best_next = max(meta_q[j], max(meta_q[j + 1], meta_q[j + 2]))
+    meta_q[i] = meta_q_learning(meta_q[i], reward, gamma, best_next, offset + n)
     return undo + 1
 
 
@@ -507,24 +563,15 @@ def learn_meta(fw: np.ndarray, iw: np.ndarray, s_a: int, a_a: int, reward: float
 
 
 @njit(cache=True)
-def _meta_state(psi: float, more: bool, exp_bin: int, pb: int, eb: int) -> int:
-    psi_bin = int(psi * pb)
-    if psi_bin >= pb:
-        psi_bin = pb - 1
-    return (psi_bin * 2 + (1 if more else 0)) * eb + exp_bin
-
-
-@njit(cache=True)
-def preference_advice(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tabs: np.ndarray,
-                      m: int, state: int, own: bool, r_start: int, r_end: int, tables: int,
+def preference_advice(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tables: tuple,
+                      m: int, state: int, own: bool, r_start: int, r_end: int, n_tables: int,
                       fresh: bool) -> int:
     """Algorithm 1 for one step, on a mechanism's buffers; returns DONE, SHORT or a slot.
 
     fw and iw are the mechanism's buffers (the advisee's p_o(s) and v in fw unless `own`).
-    This decision may use the numbers rbuf[r_start:r_end]. The first `tables` rows of tabs
-    (`table_addresses`) are Q tables and temperature visit counts: the advisee's (when
-    `own`: p_o(s) and v come from it, and the action is sampled), then one per adviser slot;
-    slots
+    This decision may use the numbers rbuf[r_start:r_end]. The first `n_tables` of `tables`
+    (a tuple of `learner_tables` arrays) are learners' tables: the advisee's (when `own`:
+    p_o(s) and v come from it, and the action is sampled), then one per adviser slot; slots
     without a table are asked for. m: advisers (slots 0..m-1); state: the advisee's s;
     fresh: a new decision (no answer known yet), not a call again after a return.
 
@@ -538,7 +585,7 @@ def preference_advice(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tabs: np
     iw[I_SAMPLE] = own
     iw[I_R_START] = r_start
     iw[I_R_END] = r_end
-    iw[I_TABLES] = tables
+    iw[I_TABLES] = n_tables
     iw[I_ACTION] = -1
     if fresh:
         at = iw[I_AT_ANS]
@@ -573,17 +620,17 @@ def preference_advice(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tabs: np
     draws = fw[at_s + SCRATCH_VECTORS * n + m:at_s + SCRATCH_VECTORS * n + 2 * m]
     order = iw[iw[I_AT_ORDER]:iw[I_AT_ORDER] + m]
     if own:
-        q0, v0 = _table(tabs, 0, n)
-        _policy(q0, v0, state, fw[at_par], fw[at_par + 1] != 0.0, fw[at_par + 2], p_own, sp)
+        t0 = tables[0]
+        v0 = temperature_visits(t0)
+        _policy(q_table(t0), v0, state, fw[at_par], fw[at_par + 1] != 0.0, fw[at_par + 2],
+                p_own, sp)
         fw[F_VISITS] = float(v0[state])
     v = fw[F_VISITS]
     if v < 1.0:
         v = 1.0
     psi_cur = preference_levels(p_own, k_cur)
-    exp_bin = int(eb / v)
-    if exp_bin >= eb:
-        exp_bin = eb - 1
-    s_a = _meta_state(psi_cur, True, exp_bin, pb, eb)  # optimistic: psi_m > psi_o
+    exp_bin = experience_bin(v, eb)
+    s_a = meta_state(psi_cur, True, exp_bin, pb, eb)  # optimistic: psi_m > psi_o
     if _choose(meta_q, s_a, epsilon, rbuf, iw) == CEASE:
         if iw[I_R_SHORT]:
             return _abort(fw, iw, 0, 0)
@@ -617,7 +664,7 @@ def preference_advice(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tabs: np
         position += 1
         if iw[I_R_SHORT]:
             return _abort(fw, iw, j, undo)
-        status = _status(fw, iw, tabs, j, first_table, state, sp, sk)
+        status = _status(fw, iw, tables, j, first_table, state, sp, sk)
         if status == UNKNOWN:
             return _abort(fw, iw, j, undo)
         if status == UNAVAILABLE:
@@ -632,7 +679,7 @@ def preference_advice(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tabs: np
     psi_first = psi_cur  # eq 20's baseline with reward_baseline 'initial' (RCISL)
     psi_m = fw[at_psi + slot]
     more = psi_m > psi_cur if strict else psi_m >= psi_cur
-    s_a = _meta_state(psi_cur, more, exp_bin, pb, eb)
+    s_a = meta_state(psi_cur, more, exp_bin, pb, eb)
     while True:
         a_a = _choose(meta_q, s_a, epsilon, rbuf, iw)
         k_m = fw[at_k + slot * n:at_k + slot * n + n]
@@ -658,7 +705,7 @@ def preference_advice(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tabs: np
                 j = order[position]
                 if iw[I_R_SHORT]:
                     return _abort(fw, iw, j, undo)
-                status = _status(fw, iw, tabs, j, first_table, state, sp, sk)
+                status = _status(fw, iw, tables, j, first_table, state, sp, sk)
                 if status == UNKNOWN:
                     return _abort(fw, iw, j, undo)
                 position += 1
@@ -669,7 +716,7 @@ def preference_advice(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tabs: np
                 break
         psi_next = fw[at_psi + following] if following >= 0 else psi_m
         more = psi_next > psi_hat if strict else psi_next >= psi_hat
-        s_next = _meta_state(psi_hat, more, exp_bin, pb, eb)
+        s_next = meta_state(psi_hat, more, exp_bin, pb, eb)
         undo = _learn(fw, iw, s_a, a_a, reward, s_next, undo)
         k_cur[:] = k_hat
         p_cur[:] = p_hat
@@ -684,23 +731,18 @@ def preference_advice(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tabs: np
     return _finish(fw, iw, rbuf, p_cur, k_cur, p_out, undo)
 
 
-# A mechanism's buffers fw and iw and its `tabs` with m advisers, as one int64 row of addresses
-# and sizes (`decide_with_tables`; the mechanism keeps the arrays alive).
-(B_FW, B_FW_SIZE, B_IW, B_IW_SIZE, B_TABS, B_TABS_SIZE, B_M, B_COLUMNS) = range(8)
-
-
 @njit(cache=True)
-def decide_with_tables(bufs: np.ndarray, rbuf: np.ndarray, state: int, r_start: int) -> int:
-    """`preference_advice` for an advisee and m advisers that all have tables (one call).
+def decide_with_tables(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tables: tuple,
+                       state: int, r_start: int) -> int:
+    """`preference_advice` for an advisee and advisers that all have tables (one call).
 
-    bufs: the B_* row. The numbers from rbuf[r_start] on must cover the decision (3 m + 3
-    do). Returns the `outcome`.
+    tables: the advisee's `learner_tables`, then one per adviser (m = len(tables) - 1). The
+    numbers from rbuf[r_start] on must cover the decision (3 m + 3 do). Returns the
+    `outcome`.
     """
-    fw = carray(_float64_at(bufs[B_FW]), (bufs[B_FW_SIZE],))
-    iw = carray(_int64_at(bufs[B_IW]), (bufs[B_IW_SIZE],))
-    tabs = carray(_int64_at(bufs[B_TABS]), (bufs[B_TABS_SIZE],))
-    m = bufs[B_M]
-    preference_advice(fw, iw, rbuf, tabs, m, state, True, r_start, rbuf.shape[0], m + 1, True)
+    m = len(tables) - 1
+    preference_advice(fw, iw, rbuf, tables, m, state, True, r_start, rbuf.shape[0], m + 1,
+                      True)
     return outcome(iw)
 
 
@@ -711,7 +753,7 @@ def outcome(iw: np.ndarray) -> int:
 
 
 @njit(cache=True)
-def _status(fw: np.ndarray, iw: np.ndarray, tabs: np.ndarray, j: int, first_table: int,
+def _status(fw: np.ndarray, iw: np.ndarray, tables: tuple, j: int, first_table: int,
             state: int, p_m: np.ndarray, k_m: np.ndarray) -> int:
     """Adviser slot j's answer status; a local adviser's answer is computed on the spot."""
     status = iw[iw[I_AT_ANS] + j]
@@ -720,9 +762,9 @@ def _status(fw: np.ndarray, iw: np.ndarray, tabs: np.ndarray, j: int, first_tabl
         t = j + first_table
         par = iw[I_AT_TAB_PAR] + 3 * t
         at_k = iw[I_AT_K_ANS] + j * n
-        q, v = _table(tabs, t, n)
-        fw[iw[I_AT_PSI_ANS] + j] = answer(q, v, state, fw[par], fw[par + 1] != 0.0,
-                                          fw[par + 2], p_m, k_m)
+        table = tables[t]
+        fw[iw[I_AT_PSI_ANS] + j] = answer(q_table(table), temperature_visits(table), state,
+                                          fw[par], fw[par + 1] != 0.0, fw[par + 2], p_m, k_m)
         fw[at_k:at_k + n] = k_m
         iw[iw[I_AT_ANS] + j] = GIVEN
         return GIVEN

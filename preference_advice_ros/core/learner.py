@@ -4,14 +4,15 @@ Updates follow eq 4 (Q-learning) or eq 5 (SARSA(0)); exploration eqs 6 and 16 wi
 floor of section 4.
 
 Storage: Q is float32 [n_states, n_actions] and the visit counts v_t(s) uint32 [n_states],
-12.5 MB at 625,000 x 4. The bytes live in `array.array`s, which Python code reads single values
-from as plain Python floats; `q` and `visits` are numpy views of the same memory, which the
-compiled update and policy (core/kernels.py) and checkpoints read.
+12.5 MB at 625,000 x 4, all in one uint32 array `tables` (`kernels.learner_tables`), the one
+argument that carries a learner into the compiled update and policy (core/kernels.py); `q`,
+`visits` (and the update counts some rules keep) are numpy views of it, which checkpoints
+read, and memoryviews of it let Python code read single values as plain Python numbers.
 """
 
 from __future__ import annotations
 
-import array
+import copy
 import functools
 import math
 import os
@@ -74,10 +75,6 @@ def _alphas(exponent: float) -> np.ndarray:
     return table
 
 
-if array.array('I').itemsize != 4 or array.array('f').itemsize != 4:  # pragma: no cover
-    raise ImportError('this platform has no 4-byte array typecodes I and f')
-
-
 class TabularLearner:
     """One robot's Q-table, visit counts and GLIE Boltzmann policy.
 
@@ -101,13 +98,6 @@ class TabularLearner:
         if self.params.p_min * self.n_actions > 1.0:
             raise ValueError(f'p_min: {self.params.p_min} x {n_actions} actions exceeds 1')
         self.rng = rng
-        self._qa = array.array('f', bytes(4 * self.n_states * self.n_actions))
-        self._va = array.array('I', bytes(4 * self.n_states))
-        self.q = np.frombuffer(self._qa, dtype=np.float32).reshape(self.n_states,
-                                                                   self.n_actions)
-        self.visits = np.frombuffer(self._va, dtype=np.uint32)
-        if self.params.q_init != 0.0:
-            self.q.fill(self.params.q_init)
         self._gamma = float(self.params.gamma)
         self._sigma = float(self.params.sigma)
         self._p_min = float(self.params.p_min)
@@ -122,33 +112,43 @@ class TabularLearner:
         self.policy_floats = np.array(self.policy_params)  # the same, for `kernels.own_action`
         self._modified = self.params.temperature == 'modified'
         self._fill = float(self.params.untried_fill)
-        self._flat_q = self.q.reshape(-1)
-        # Per (s, a) update counts, only when alpha decays per state-action pair.
-        self._sa: array.array[int] | None = None
-        self.sa_visits: np.ndarray | None = None
-        if self.params.alpha_visits in ('state_action', 'rcisl'):
-            self._sa = array.array('I', bytes(4 * self.n_states * self.n_actions))
-            self.sa_visits = np.frombuffer(self._sa, dtype=np.uint32).reshape(
-                self.n_states, self.n_actions)
-        # Per state update counts, only when they are the temperature's v (visit_count).
-        self._ua: array.array[int] | None = None
-        self.updates: np.ndarray | None = None
-        if self.params.visit_count == 'updates':
-            self._ua = array.array('I', bytes(4 * self.n_states))
-            self.updates = np.frombuffer(self._ua, dtype=np.uint32)
-        #: The count the temperature, eq 17 and the meta state read as v_t(s).
-        self._tva = self._ua if self._ua is not None else self._va
-        self.temperature_visits = self.updates if self.updates is not None else self.visits
-        #: The compiled update's tables and parameters (`kernels.td_update`).
-        self.kernel_row = np.zeros(kernels.L_COLUMNS, dtype=np.int64)
-        row = self.kernel_row
-        row[kernels.L_Q] = self.q.ctypes.data
-        row[kernels.L_VISITS] = self.visits.ctypes.data
-        row[kernels.L_SA] = self.sa_visits.ctypes.data if self.sa_visits is not None else 0
-        row[kernels.L_UPDATES] = self.updates.ctypes.data if self.updates is not None else 0
-        row[kernels.L_STATES], row[kernels.L_N] = self.n_states, self.n_actions
-        row[kernels.L_SARSA], row[kernels.L_EARLIER] = self._sarsa, self._earlier
+        #: Every table in one array, the kernels' argument (`kernels.learner_tables`): Q, the
+        #: visits and, where the rule keeps them, per (s, a) updates (alpha decays per pair)
+        #: and per state updates (the temperature's v, visit_count 'updates').
+        self.tables = kernels.learner_tables(
+            self.n_states, self.n_actions, self.params.alpha_visits in ('state_action', 'rcisl'),
+            self.params.visit_count == 'updates', self._sarsa, self._earlier)
+        self._set_views()
+        if self.params.q_init != 0.0:
+            self.q.fill(self.params.q_init)
+        #: The compiled update's parameters (`kernels.td_update`).
         self.kernel_floats = np.concatenate(([self._gamma, exponent], _alphas(exponent)))
+
+    def _set_views(self) -> None:
+        """The numpy views (`q`, `visits`, ...) and Python's fast views of `tables`."""
+        s, n, t = self.n_states, self.n_actions, self.tables
+        q_at, v_at = kernels.T_HEADER, int(t[kernels.T_VISITS])
+        sa_at, u_at = int(t[kernels.T_SA]), int(t[kernels.T_UPDATES])
+        self.q = t[q_at:q_at + s * n].view(np.float32).reshape(s, n)
+        self.visits = t[v_at:v_at + s]
+        self.sa_visits = t[sa_at:sa_at + s * n].reshape(s, n) if sa_at else None
+        self.updates = t[u_at:u_at + s] if u_at else None
+        #: The count the temperature, eq 17 and the meta state read as v_t(s).
+        self.temperature_visits = self.updates if self.updates is not None else self.visits
+        self._flat_q = self.q.reshape(-1)
+        # memoryviews read and write single values as Python numbers, faster than numpy.
+        words = memoryview(t)
+        self._qa = words.cast('B')[4 * q_at:4 * (q_at + s * n)].cast('f')
+        self._va = words[v_at:v_at + s]
+        self._tva = words[u_at:u_at + s] if u_at else self._va
+
+    def __deepcopy__(self, memo: dict[int, object]) -> TabularLearner:
+        """An independent learner with copies of the tables (its views are its own)."""
+        clone = copy.copy(self)
+        clone.tables = self.tables.copy()
+        clone.rng = copy.deepcopy(self.rng, memo)
+        clone._set_views()
+        return clone
 
     # --- reading -----------------------------------------------------------------------
 
@@ -192,7 +192,7 @@ class TabularLearner:
         self._check_state(s)
         if not 0 <= a < self.n_actions:
             raise ValueError(f'action: {a!r} is outside 0..{self.n_actions - 1}')
-        return kernels.learning_rate(self.kernel_row, self.kernel_floats, s, a, False)
+        return kernels.learning_rate(self.tables, self.kernel_floats, s, a, False)
 
     def sample_action(self, s: int) -> int:
         """Draw an action from p(s, .) with the learner's own generator."""
@@ -241,7 +241,7 @@ class TabularLearner:
             self._check_state(s_next, 's_next')
             if self._sarsa and (a_next is None or not 0 <= a_next < n):
                 raise ValueError(f'a_next: SARSA(0) needs the next action, got {a_next!r}')
-        return kernels.td_update(self.kernel_row, self.kernel_floats, s, a, r,
+        return kernels.td_update(self.tables, self.kernel_floats, s, a, r,
                                  -1 if terminal else s_next,  # type: ignore[arg-type]
                                  -1 if a_next is None else a_next)
 
