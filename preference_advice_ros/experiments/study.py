@@ -141,6 +141,13 @@ DIVERGENCES: tuple[Divergence, ...] = (
                'through it vs bin 0, terrain on every ray',
                tuple(c for c in TEAM_CONDITIONS if c.startswith('exp2/')),
                'IndividualLearning.m getStateVector'),
+    # Not a divergence from RCISL but a check: both profiles cast rays with pybullet, and the
+    # exact caster should read the same but for Bullet's iterative error on a few rays. Every
+    # robot senses, so every team (the control too) on both experiments.
+    Divergence('sensing', 'arena.sensing', "rays cast by pybullet's iterative ray test vs "
+               'exactly (ray-disc, ray-line)', EVERY_TEAM,
+               'none: a project option, world/exact.py vs world/physics.py',
+               alternative='exact'),
 )
 
 #: Claims of the paper on transient-stage iterations the study can check: (key, condition
