@@ -241,6 +241,7 @@ class _Signals:
     def __init__(self) -> None:
         self.received: int | None = None
         self.context = None  # the LaunchContext, once the team is built
+        self._manager = None
 
     def install(self) -> None:
         """Install the handlers (main thread of a running launch only; else nothing)."""
@@ -249,15 +250,26 @@ class _Signals:
         if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
             signal.signal(signal.SIGINT, self._record)
         # The manager of the running LaunchService; None for --show-args or outside a run.
-        manager = getattr(AsyncSafeSignalManager, '_AsyncSafeSignalManager__current', None)
+        manager = self._running_manager()
         if manager is None or signal.getsignal(signal.SIGTERM) is self._record:
             return
+        self._manager = manager
         manager.handle(signal.SIGTERM, self._on_sigterm)
         signal.signal(signal.SIGTERM, self._record)
         atexit.register(self._end_by_sigterm)
 
     def _record(self, signum: int, frame: object) -> None:  # noqa: ARG002 - signal API
+        if signum == signal.SIGTERM and self._manager is not self._running_manager():
+            # The launch is over (this process goes on, e.g. launch_testing's pytest): a
+            # SIGTERM ends it at once, as it would without this handler.
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            os.kill(os.getpid(), signal.SIGTERM)
         self.received = self.received or signum
+
+    @staticmethod
+    def _running_manager() -> AsyncSafeSignalManager | None:
+        # Private in launch 3.4 (the manager is a local of LaunchService); read, not changed.
+        return getattr(AsyncSafeSignalManager, '_AsyncSafeSignalManager__current', None)
 
     def _on_sigterm(self, signum: int) -> None:
         """In launch's event loop: stop every node as a Ctrl-C would, once."""
