@@ -173,3 +173,27 @@ def test_a_rule_of_every_team_switches_the_control_too_and_terrain_only_experime
     variants, notes = plan_variants(['paper'], [], [by_name['rays_in_terrain']], [1], tmp_path)
     assert [v.name for v in variants] == ['base']
     assert not any(tmp_path.iterdir())
+
+
+def test_the_sensing_row_switches_every_team_of_both_experiments_to_the_exact_caster(
+        tmp_path: Path) -> None:
+    """Both profiles cast rays with pybullet, so the row switches each to `exact` (its
+    alternative); every robot senses, so it runs every team of experiments 1 and 2, the control
+    among them, unlike the in-terrain rule."""
+    by_name = {d.name: d for d in study.DIVERGENCES}
+    variants, notes = plan_variants(['paper', 'rcisl'], [], [by_name['sensing']], [1, 2],
+                                    tmp_path)
+    assert not notes
+    switched = [v for v in variants if v.name == 'sensing']
+    bases = [v for v in variants if v.divergence is None]
+    assert [v.profile for v in switched] == [v.profile for v in bases] == ['paper', 'rcisl']
+    for variant, base in zip(switched, bases, strict=True):
+        assert base.config.value('arena.sensing') == 'pybullet'
+        assert variant.value == 'exact' and variant.config.value('arena.sensing') == 'exact'
+        assert variant.conditions == study.EVERY_TEAM
+        assert f'exp1/{study.CONTROL}' in variant.conditions
+        assert variant.out == tmp_path / 'variants' / variant.profile / 'sensing'
+    variants, _ = plan_variants(['paper'], [], [by_name['sensing']], [2], tmp_path)
+    assert [v.conditions for v in variants if v.name == 'sensing'] == \
+        [('exp2/no_advice', 'exp2/preference_advice')]
+    assert not any(tmp_path.iterdir())
