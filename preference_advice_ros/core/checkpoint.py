@@ -152,9 +152,10 @@ class CheckpointStore:
     """One learner's numbered checkpoints in one folder: its state after n completed runs.
 
     A robot node keeps `<dir>/<trial>/robot_<i>.after_<n>.ckpt` (the last `keep`, so it can
-    roll back to the end of the last run the whole team completed); an expert's training
-    keeps `<dir>/runs_<n>.ckpt` snapshots (all of them). Anything with `save(path)` and
-    `load(path)` (a `RobotAgent`) is stored; its `save` writes atomically.
+    roll back to the end of the last run the whole team completed) and clears them when the
+    trial is over; an expert's training keeps `<dir>/runs_<n>.ckpt` snapshots (all of them).
+    Anything with `save(path)` and `load(path)` (a `RobotAgent`) is stored; its `save` writes
+    atomically.
     """
 
     def __init__(self, folder: str | os.PathLike[str], prefix: str, digits: int = 6,
@@ -185,14 +186,26 @@ class CheckpointStore:
         """This learner's checkpoint files, oldest first."""
         return sorted(self.folder.glob(f'{self.prefix}{"[0-9]" * self.digits}.ckpt'))
 
+    def count(self, path: Path) -> int:
+        """The run count in the name of one of `files()`."""
+        start = len(self.prefix)
+        return int(path.name[start:start + self.digits])
+
     def save(self, learner: Any, completed: int) -> Path:
-        """Write the state after `completed` runs, then drop all but the newest `keep`."""
+        """Write the state after `completed` runs, keeping at most `keep` files.
+
+        The files a save makes stale go before it writes, so the folder never holds more
+        than `keep` files plus the one being written: those of later counts (a rollback's
+        old future) and all but the newest `keep - 1` of the earlier ones.
+        """
         self.folder.mkdir(parents=True, exist_ok=True)
         target = self.path(completed)
-        learner.save(target)
         if self.keep is not None:
-            for old in self.files()[:-self.keep]:
+            earlier = [p for p in self.files() if self.count(p) < completed]
+            later = [p for p in self.files() if self.count(p) > completed]
+            for old in [*earlier[:max(0, len(earlier) - (self.keep - 1))], *later]:
                 old.unlink(missing_ok=True)
+        learner.save(target)
         return target
 
     def restore(self, learner: Any, completed: int) -> bool:
@@ -210,6 +223,15 @@ class CheckpointStore:
         return True
 
     def clear(self) -> None:
-        """Remove every checkpoint of this learner here (a new trial starts from nothing)."""
-        for old in self.files():
+        """Remove every checkpoint of this learner here, then the folder if that empties it.
+
+        Also the temporary files of saves killed mid-write (`atomic_writer` names them
+        `.<file>.<random>.tmp`), which nothing else would ever remove.
+        """
+        pattern = f'.{self.prefix}{"[0-9]" * self.digits}.ckpt.*.tmp'
+        for old in [*self.files(), *self.folder.glob(pattern)]:
             old.unlink(missing_ok=True)
+        try:
+            self.folder.rmdir()
+        except OSError:  # missing, or other learners' files are still there
+            pass

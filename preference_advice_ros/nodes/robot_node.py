@@ -27,7 +27,19 @@ single-threaded executors measured 0.8 ms per round trip here, rclpy's MultiThre
 Lockstep ticks: the coordinator numbers every iteration's learn phase (`tick`); an advisee
 passes its tick in every advice request, and an adviser answers only once it has learned that
 tick (and refuses a tick it has passed), so advice is always read between a tick's learn and
-the next, as in the embedded loop, even when learn and act arrive in one call.
+the next, as in the embedded loop, even when learn and act arrive in one call. A tick the
+lockstep cannot reach (beyond the next one) is refused at once (`validation.check_tick`). A
+request that must wait for the next tick waits as a suspended coroutine (an async callback),
+never in the advice thread: the thread goes on answering other requests and taking this
+robot's own advisers' answers; the lockstep's learn answers the waiters, and a timer refuses
+those still waiting after the advice timeout. At most MAX_WAITING requests of one requester
+wait at once.
+
+Checkpoints: end_run writes <checkpoint_dir>/<trial>/robot_<i>.after_<n>.ckpt (12.7 MB).
+Only what a rollback can ask for is kept: the state after the last two completed runs (the
+team's last completed run, and this robot's one more). A trial's files are removed when
+the coordinator says the trial is over (configure with restore_runs TRIAL_OVER) and, should
+that call not arrive, when this process is configured for another trial.
 
 Parameters: `advice_timeout`, `adviser_wait` and `publish` take effect at once when set
 (`ros2 param set`); every other parameter is read-only (it shapes the learner or the team
@@ -42,6 +54,7 @@ import queue
 import re
 import sys
 import threading
+import time
 from pathlib import Path
 
 from preference_advice_interfaces.msg import AdviceEvent, PreferenceVector
@@ -85,13 +98,30 @@ from preference_advice_ros.nodes.running import (
     claim_name,
     finish_parameters,
 )
-from preference_advice_ros.nodes.validation import ROBOT_NAME, answer_advice_request, robot_name
+from preference_advice_ros.nodes.validation import (
+    FRESH_TRIAL,
+    ROBOT_NAME,
+    TRIAL_OVER,
+    answer_advice_request,
+    check_restore_runs,
+    check_tick,
+    robot_name,
+)
 from preference_advice_ros.ros_backend.graph import SpinThread
 from preference_advice_ros.world.state import N_ACTIONS, N_STATES, ROBOT_TYPES
 
 #: Checkpoints of a trial kept per robot: the last two completed-run counts, so that every
 #: robot can roll back to the end of the last run the whole team completed.
 KEEP_CHECKPOINTS = 2
+
+#: Advice requests of one requester that may wait for a tick at once. A teammate has one
+#: outstanding request per adviser; the rest is room for clients that borrow its name (they
+#: cannot take every place and so refuse its own request) while memory stays bounded.
+MAX_WAITING = 8
+
+#: Seconds between checks for waiting advice requests past the advice timeout (only while
+#: some wait).
+WAITER_CHECK_S = 0.005
 
 _SAFE = re.compile(r'[^A-Za-z0-9_.-]')
 
@@ -184,6 +214,28 @@ class RandomDraws:
             raise CheckpointError(f"{path}: not a random adviser's state ({error})") from None
 
 
+class TickWaiter:
+    """An advice request waiting for its tick, awaited by the service's coroutine.
+
+    `error` stays None while it waits; '' when the tick is learned (answer), else why it is
+    refused. Set under the node's tick lock by the lockstep thread or the expiry timer; the
+    advice executor resumes the coroutine, which then sees it.
+    """
+
+    __slots__ = ('deadline', 'error', 'requester', 'tick')
+
+    def __init__(self, tick: int, requester: str, deadline: float) -> None:
+        self.tick = tick
+        self.requester = requester
+        self.deadline = deadline
+        self.error: str | None = None
+
+    def __await__(self):  # noqa: ANN204 - a generator, as rclpy's Task drives it
+        while self.error is None:
+            yield
+        return self.error
+
+
 class RobotNode(Node):
     """One robot: serves advice from its learner and runs the lockstep phases."""
 
@@ -251,8 +303,12 @@ class RobotNode(Node):
         self._advice_group = ReentrantCallbackGroup()
         self._client_group = ReentrantCallbackGroup()
         self._lock = threading.Lock()  # configure vs. advice answers
-        self._tick_changed = threading.Condition()
+        self._tick_lock = threading.Lock()  # the tick state and the waiters below
         self.learned_tick = 0
+        self._next_tick_known = False  # a tick learned since the last configure
+        self._in_trial = False  # a coordinator has configured this robot
+        self._waiters: list[TickWaiter] = []
+        self._held_trial = ''  # the trial whose checkpoints this process keeps
         self.run = 0
         self.iteration = 0
         self.trial = 'default'
@@ -278,6 +334,12 @@ class RobotNode(Node):
         self.publisher_thread = threading.Thread(target=self._publisher_loop, daemon=True,
                                                  name='publisher')
         self.publisher_thread.start()
+        # Wakes the advice executor when the lockstep thread answers a waiting request.
+        self._advice_wake = self.advice_node.create_guard_condition(
+            lambda: None, callback_group=self._advice_group)
+        self._expiry = self.advice_node.create_timer(
+            WAITER_CHECK_S, self._expire_waiters, callback_group=self._advice_group)
+        self._expiry.cancel()  # runs only while requests wait
         self.advice_node.create_service(RequestAdvice, 'request_advice',
                                         self._on_request_advice,
                                         callback_group=self._advice_group)
@@ -350,10 +412,13 @@ class RobotNode(Node):
         self.context.try_shutdown()
 
     def stopping(self) -> None:
-        """Release advice answers waiting for a tick (the node is shutting down)."""
-        with self._tick_changed:
+        """Refuse the advice requests waiting for a tick (the node is shutting down)."""
+        with self._tick_lock:
             self._stopping = True
-            self._tick_changed.notify_all()
+            for waiter in self._waiters:
+                waiter.error = f'{self.robot_name} is shutting down'
+            self._waiters.clear()
+        self._wake_advice()
 
     def _learning_params(self, learning: dict) -> dict:
         out = {}
@@ -420,6 +485,11 @@ class RobotNode(Node):
                    load: str, restore_runs: int, write_checkpoints: bool = True,
                    advice_corruption: str = '', learning: str = '') -> str:
         """Build (or restore) the learner; return an error, or '' on success."""
+        error = check_restore_runs(restore_runs)
+        if error:
+            return error
+        if restore_runs == TRIAL_OVER:
+            return self._end_trial(trial)
         if robot_type != self.robot_type:
             return (f'robot_type {robot_type!r} requested, this robot is {self.robot_type} '
                     '(its robot_type parameter)')
@@ -453,9 +523,14 @@ class RobotNode(Node):
                     self._draws(trial).restore(RandomDraws(answerer), restore_runs)
         except (CheckpointError, OSError, ValueError) as error:
             return f'cannot build the learner: {error}'
-        if restore_runs < 0 and write_checkpoints and not frozen:
-            self._checkpoints(trial).clear()  # a new trial of the same name starts afresh
-            self._draws(trial).clear()
+        if restore_runs == FRESH_TRIAL and self._held_trial and self._held_trial != trial:
+            # The coordinator has gone on to another trial: the last one is complete (or
+            # abandoned, and a rerun starts it afresh), so no rollback can ask for its files.
+            self._remove_checkpoints(self._held_trial)
+        if restore_runs == FRESH_TRIAL and write_checkpoints and not frozen:
+            self._remove_checkpoints(trial)  # a new trial of the same name starts afresh
+        if write_checkpoints and not frozen:
+            self._held_trial = trial
         remote = [self._adviser(a, ns) for a, ns in zip(advisers, namespaces, strict=True)]
         if mechanism == 'preference':  # Advice Exchange needs an adviser's Q statistics
             remote += self._extra_advisers()
@@ -469,36 +544,99 @@ class RobotNode(Node):
             self.corruption = corruption
             self.frozen = frozen
             self._write_checkpoints = write_checkpoints and not frozen
+        if write_checkpoints:  # a coordinator's configure, not the one at start
+            with self._tick_lock:
+                self._in_trial = True
+                self._next_tick_known = False  # a new count, or a rollback's replay
+        return ''
+
+    def _remove_checkpoints(self, trial: str) -> None:
+        """Remove this robot's checkpoints of `trial` (and the folder, once empty)."""
+        self._checkpoints(trial).clear()
+        self._draws(trial).clear()
+        if trial == self._held_trial:
+            self._held_trial = ''
+
+    def _end_trial(self, trial: str) -> str:
+        """The coordinator's word that `trial` is over: its checkpoints go, the learner stays."""
+        try:
+            self._remove_checkpoints(trial)
+        except OSError as error:
+            return f'checkpoints of trial {trial} not removed: {error}'
         return ''
 
     # --- advice (read only) ----------------------------------------------------------------
 
-    def _at_tick(self, tick: int) -> str:
-        """Wait until this robot has learned `tick` (at most the advice timeout)."""
+    def _tick_answer(self, tick: int, requester: str) -> TickWaiter | str:
+        """What becomes of a request at `tick`: '' (answer now), a refusal, or a waiter."""
         if tick == 0 or self.frozen:  # a frozen expert's table never changes
             return ''
-        with self._tick_changed:
-            if not self._tick_changed.wait_for(
-                    lambda: self.learned_tick >= tick or self._stopping, timeout=self.timeout_s):
-                return (f'{self.robot_name} has not learned tick {tick} within '
-                        f'{self.timeout_s:g} s (it is at tick {self.learned_tick})')
+        with self._tick_lock:
             if self._stopping:
                 return f'{self.robot_name} is shutting down'
-            if self.learned_tick != tick:
-                return (f'tick {tick} has passed: {self.robot_name} is at tick '
-                        f'{self.learned_tick}; a late answer would be wrong')
-        return ''
+            wait, error = check_tick(self.robot_name, tick, self.learned_tick,
+                                     self._next_tick_known, self._in_trial)
+            if not wait:
+                return error
+            waiting = sum(w.requester == requester for w in self._waiters)
+            if waiting >= MAX_WAITING:
+                return (f'{requester} already has {waiting} advice requests waiting for a tick '
+                        f'of {self.robot_name} (at most {MAX_WAITING}); asked for tick {tick}')
+            waiter = TickWaiter(tick, requester, time.monotonic() + self.timeout_s)
+            self._waiters.append(waiter)
+        self._expiry.reset()
+        return waiter
 
     def _set_tick(self, tick: int) -> None:
-        if tick:
-            with self._tick_changed:
-                self.learned_tick = tick
-                self._tick_changed.notify_all()
+        if not tick:
+            return
+        with self._tick_lock:
+            self.learned_tick = tick
+            self._next_tick_known = True
+            kept = []
+            for waiter in self._waiters:
+                wait, error = check_tick(self.robot_name, waiter.tick, tick, True, True)
+                if wait:
+                    kept.append(waiter)
+                else:
+                    waiter.error = error
+            answered = len(kept) != len(self._waiters)
+            self._waiters = kept
+        if answered:
+            self._wake_advice()
 
-    def _on_request_advice(self, request: RequestAdvice.Request,
-                           response: RequestAdvice.Response) -> RequestAdvice.Response:
-        team, answerer = self.team, self._answerer
-        error = self._at_tick(int(request.tick)) if request.requester in team else ''
+    def _expire_waiters(self) -> None:
+        """Refuse the requests that waited the advice timeout (the advice executor's timer)."""
+        now = time.monotonic()
+        with self._tick_lock:
+            kept = []
+            for waiter in self._waiters:
+                if now < waiter.deadline:
+                    kept.append(waiter)
+                else:
+                    waiter.error = (f'{self.robot_name} has not learned tick {waiter.tick} '
+                                    f'within {self.timeout_s:g} s (it is at tick '
+                                    f'{self.learned_tick})')
+            self._waiters = kept
+            if not kept:
+                self._expiry.cancel()
+
+    def _wake_advice(self) -> None:
+        try:
+            self._advice_wake.trigger()
+        except Exception:  # noqa: BLE001 - shutting down: no executor left to wake
+            pass
+
+    async def _on_request_advice(self, request: RequestAdvice.Request,
+                                 response: RequestAdvice.Response) -> RequestAdvice.Response:
+        # A coroutine: a request that waits for its tick is suspended here while the advice
+        # executor serves everything else.
+        team = self.team
+        error = ''
+        if request.requester in team:
+            outcome = self._tick_answer(int(request.tick), str(request.requester))
+            error = await outcome if isinstance(outcome, TickWaiter) else outcome
+        answerer = self._answerer  # read after the wait: a configure may have come
         if self._fault is not None and not error and request.tick:
             iteration = self.iteration  # dies once the next lockstep phase has begun
             self._fault.at('silent_advice', until=lambda: self.iteration != iteration,
@@ -544,6 +682,8 @@ class RobotNode(Node):
         response.completed_runs = int(self.agent.runs)
         if error:
             self.get_logger().error(f'configure refused: {error}')
+        elif request.restore_runs == TRIAL_OVER:
+            self.get_logger().info(f'trial {request.trial} is over: its checkpoints are removed')
         else:
             self.get_logger().info(
                 f'configured for trial {request.trial}: {request.mechanism}, seed '

@@ -27,6 +27,11 @@ ROBOT_NAME = re.compile(r'^robot_(0|[1-9][0-9]*)$')
 # Slack for comparing floats that crossed the wire as float64 after float32 maths.
 _TOLERANCE = 1e-9
 
+#: ConfigureRobot.restore_runs of a fresh trial, and of a trial that is over (the robot then
+#: removes its checkpoints of that trial and keeps its learner as it is).
+FRESH_TRIAL = -1
+TRIAL_OVER = -2
+
 
 def robot_name(index: int) -> str:
     """Return the graph name of robot `index` (robot_0, robot_1, ...)."""
@@ -64,6 +69,52 @@ def _bad_state(state: int, n_states: int) -> str | None:
     if not 0 <= state < n_states:
         return f'state {state} is out of range 0..{n_states - 1}'
     return None
+
+
+def check_restore_runs(restore_runs: int) -> str | None:
+    """Return an error if `restore_runs` (ConfigureRobot) means nothing, else None."""
+    if restore_runs < TRIAL_OVER:
+        return (f'restore_runs {restore_runs} means nothing: {FRESH_TRIAL} starts the trial '
+                f'afresh, {TRIAL_OVER} ends it (its checkpoints are removed), k >= 0 restores '
+                'the learner after k completed runs')
+    return None
+
+
+def check_tick(adviser: str, tick: int, learned: int, next_known: bool,
+               in_trial: bool) -> tuple[bool, str]:
+    """Decide at once what becomes of an advice request at lockstep `tick`.
+
+    The coordinator sends every robot each tick before it sends the next, and an advisee
+    asks at its own current tick, so an adviser that has learned tick `learned` can be asked
+    for `learned` (answer now) or `learned + 1` (its own learn of it may still be on the
+    way), never for more. After a configure (a new trial or a rollback) the next tick is not
+    known (a new coordinator starts its own count), so any later tick may come; a robot no
+    coordinator has configured is in no lockstep at all.
+
+    Args:
+        adviser: The answering robot's name (for the messages).
+        tick: The request's tick (0: answer from the current table, no lockstep).
+        learned: The last tick the adviser has learned (0: none yet).
+        next_known: Whether it has learned a tick since its last configure.
+        in_trial: Whether a coordinator has configured it for a trial.
+
+    Returns:
+        (wait, error): error non-empty: refuse the request now with it; else wait True: wait
+        (bounded) until the adviser has learned `tick`; False: answer now.
+    """
+    if tick == 0 or tick == learned:
+        return False, ''
+    if tick < learned:
+        return False, (f'tick {tick} has passed: {adviser} is at tick {learned}; a late answer '
+                       'would be wrong')
+    if next_known and tick > learned + 1:
+        return False, (f'tick {tick} is out of reach: {adviser} is at tick {learned} and the '
+                       f'lockstep brings it one tick at a time, so only ticks {learned} and '
+                       f'{learned + 1} can be answered')
+    if not next_known and not in_trial:
+        return False, (f'tick {tick} is out of reach: {adviser} is in no trial (no coordinator '
+                       'has configured it), so it learns no ticks')
+    return True, ''
 
 
 @dataclass(frozen=True, slots=True)

@@ -63,6 +63,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from preference_advice_ros.experiments.loop import make_record
 from preference_advice_ros.experiments.protocols import BackendStopped, RobotRun, TeamSpec
 from preference_advice_ros.nodes import conversions
+from preference_advice_ros.nodes.validation import TRIAL_OVER
 from preference_advice_ros.profiles import dotted
 from preference_advice_ros.ros_backend.graph import CallError, GraphClient, ensure_init
 from preference_advice_ros.ros_backend.processes import (
@@ -424,6 +425,19 @@ class RosTeam(_TrialPart):
     def _warm_up(self) -> None:
         """Open every lockstep service's response path (see `warm_up_robots`)."""
         warm_up_robots(self._client, self._ns)
+
+    def close(self) -> None:
+        """Tell every robot the trial is over (it removes the trial's checkpoints), release."""
+        try:
+            if not self._backend.stop.is_set():  # stopping: a rerun starts the trial afresh
+                calls = self._requests(TRIAL_OVER)[:len(self._ns)]  # experts write none
+                try:
+                    self._client.call_all(ConfigureRobot, calls, self._timeouts.call)
+                except CallError as error:
+                    self._log.warning(f'checkpoints of {self._trial} may be left behind: '
+                                      f'{error} (the robot removes them at its next trial)')
+        finally:
+            super().close()
 
     def _recover(self, error: CallError) -> None:
         """Wait for the failed robot, roll every robot back, replay the current run."""
