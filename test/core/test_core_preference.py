@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from preference_advice_ros.core import preference as pf
@@ -191,8 +191,8 @@ def test_lemma_3_5_upper_bound_can_fail_after_two_accepts() -> None:
 
 @given(st.lists(st.floats(-1 / 16, 9 / 16), min_size=4, max_size=4))
 def test_eq_11_is_a_valid_distribution(k: list[float]) -> None:
-    if sum(0.25 + math.copysign(math.sqrt(abs(x)), x) for x in k) <= 1e-9:
-        return  # every numerator zero: rejected (tested below)
+    # Every numerator zero is rejected (tested below): not an example of this one.
+    assume(sum(0.25 + math.copysign(math.sqrt(abs(x)), x) for x in k) > 1e-9)
     p = pf.advised_probabilities(k)
     assert p.min() >= 0.0
     assert p.sum() == pytest.approx(1.0)
