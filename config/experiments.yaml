@@ -37,6 +37,55 @@ statistics:
   alpha: 0.05           # project: significance level of every claim's test
   confidence: 0.95      # project: shaded bands = 95 % confidence interval of the mean (t)
 
+# How a claim ends (experiments/claims.py): supported (the test in the claimed direction at
+# statistics.alpha), contradicted (the 95 % interval of the effect rules out every effect of
+# interest in the claimed direction, or for "no difference" claims shows one), or
+# inconclusive. Read by preference_advice_ros.experiments.claims and transfer.
+stats:
+  # The smallest effect of interest of each kind of claim, relative to the reference
+  # condition's (or adviser's, or stage's) mean: a "fewer"/"more" claim is contradicted when
+  # its interval excludes a change this large in the claimed direction; a "no difference"
+  # claim is supported by two one-sided tests at +- this change.
+  smallest_effect:
+    # project: 10 % of the reference's mean: the effect size the divergence study was sized
+    # to separate (its intervals' half-widths are 3-10 %, docs/results/README.md) and the
+    # tolerance of the anchor comparison with the authors' shipped curve.
+    iterations: 0.10
+    effort: 0.10        # project: as iterations (effort is the actions over those iterations)
+    # project: as iterations: a run's reward is mostly fixed (the items returned), so reward
+    # per iteration moves inversely with iterations and 10 % fewer iterations is ~10 % more.
+    avg_reward: 0.10
+    # project: 10 % of the reference stage's share of steps with advice requested / accepted.
+    advice_share: 0.10
+    # project: 10 % of the reference adviser's mean omega; omega has no natural unit, so
+    # the same relative threshold as the outcome claims.
+    relevance: 0.10
+    std: 0.10           # project: 10 % of the reference condition's std across trials
+    # project: the liar's cost ratios (iterations with a liar / with honest peers) are
+    # iterations, so 10 % of the reference mechanism's ratio as for iterations.
+    cost_ratio: 0.10
+  # project: the paper says the 100-run expert "was consistently polled first": read as in
+  # most decisions, so the share of decisions it ranks first must exceed one half; power is
+  # computed at one half plus this margin.
+  rank_share_margin: 0.10
+  # The issue's rule: above this share of capped runs (either condition, the claim's runs) an
+  # iteration or effort claim compares each trial's median over its runs, which a capped
+  # run cannot move while fewer than half of that trial's runs are capped.
+  censored_share: 0.05
+  power_target: 0.8     # project: the conventional 80 % for "trials needed"
+  bootstrap: 5000       # project: resamples per interval (percentile error < 0.5 % of width)
+  seed: 20240101        # project: every bootstrap's generator derives from it (determinism)
+  # Transfer metrics (Taylor & Stone 2009) of every advised condition against its control.
+  transfer:
+    jumpstart_runs: 10     # issue: jumpstart = mean iterations over runs 1-10
+    asymptotic_runs: 50    # issue: asymptotic performance = mean over the last 50 runs
+    moving_average: 10     # paper sec 5: the 10-run moving average of the curves
+    # project: time to threshold = the first run whose trailing 10-run moving average falls
+    # below this multiple of the control's asymptotic IQM ("close to where no advice
+    # ends up"); a trial that never gets there counts as runs + 1.
+    threshold_factor: 1.2
+    bootstrap: 2000        # project: resamples per transfer interval
+
 # `--quick`: a smoke test of the whole pipeline in about a minute, not a result.
 quick:
   trials: 2

@@ -240,3 +240,40 @@ def communication_figure(path: Path, title: str,
         ax.legend(loc='best', fontsize=7)
     fig.suptitle(title, fontsize=11)
     return _save(fig, path)
+
+
+#: The transfer figure's panels: (metric, axis label, reference line).
+TRANSFER_PANELS = (
+    ('jumpstart', 'Jumpstart: iterations saved, runs 1-10', 0.0),
+    ('asymptotic', 'Asymptotic: iterations saved, last runs', 0.0),
+    ('transfer_ratio', 'Transfer ratio (area saved / control area)', 0.0),
+    ('probability_of_improvement', 'P(improvement) on the total', 0.5),
+)
+
+
+def transfer_figure(path: Path, title: str, rows: Sequence[Any]) -> Path:
+    """Each advised condition's transfer metrics against its control, with their intervals.
+
+    Args:
+        path: The PNG to write.
+        title: The figure's title.
+        rows: transfer.TransferRow values of one experiment.
+    """
+    names = list(dict.fromkeys(r.condition for r in rows))
+    by = {(r.condition, r.metric): r for r in rows}
+    height = max(2.5, 0.28 * len(names) + 1.2)
+    fig, axes = plt.subplots(1, len(TRANSFER_PANELS), figsize=(14, height), sharey=True)
+    y = np.arange(len(names))
+    for ax, (metric, label, reference) in zip(axes, TRANSFER_PANELS, strict=True):
+        got = [by[(n, metric)] for n in names]
+        est = np.array([r.effect for r in got])
+        err = np.array([[r.effect - r.ci_low for r in got], [r.ci_high - r.effect for r in got]])
+        ax.errorbar(est, y, xerr=err, fmt='o', ms=4, capsize=3, color='C0')
+        ax.axvline(reference, color='0.5', lw=0.8, ls='--')
+        ax.set_xlabel(label, fontsize=8)
+        ax.grid(True, axis='x', alpha=0.3)
+    axes[0].set_yticks(y, names, fontsize=7)
+    axes[0].invert_yaxis()
+    fig.suptitle(title + ' (IQM over trials, 95 % stratified bootstrap; right of the dashed '
+                 'line: advice helps)', fontsize=9)
+    return _save(fig, path)

@@ -3,17 +3,22 @@
     preference-advice publish --from results/paper --to docs/results/paper
     preference-advice publish --from results/study --to docs/results/study
     preference-advice publish --readme            # README claims table from docs/results/*/
+    preference-advice publish --rerender docs/results/paper   # claims, metrics, report again
 
 The first copies what anyone needs to check a report against its data (report.md,
-manifest.json, claims.csv, every exp<N>/runs.csv, relevance.csv and figure) and nothing else
-(trial files and expert checkpoints stay behind). A finished divergence study (`preference-advice
-study divergences`) is published the same way: its report.md, manifest.json, divergences.csv
-and divergences.png. The copy is made next to the destination
+manifest.json, claims.csv, every exp<N>/runs.csv, relevance.csv, metrics.csv and figure) and
+nothing else (trial files and expert checkpoints stay behind). A finished divergence study
+(`preference-advice study divergences`) is published the same way: its report.md,
+manifest.json, divergences.csv and divergences.png. The copy is made next to the destination
 and swapped in, so an interrupted publish leaves the old folder or the new one.
 
 The second reads every docs/results/<folder>/claims.csv and rewrites the README between
 `<!-- claims:begin -->` and `<!-- claims:end -->` with the verdicts side by side, one column
 per profile.
+
+The third writes a published suite's claims.csv, report.md, figures and exp<N>/metrics.csv
+again from its manifest.json, runs.csv and relevance.csv alone (no trial files, nothing run;
+the data files are only read): how new statistics reach results already published.
 """
 
 from __future__ import annotations
@@ -73,6 +78,8 @@ def files_to_publish(source: Path) -> list[Path]:
                 raise PublishError(f'{source / folder / name} is missing: the suite did not '
                                    'finish writing its outputs')
             files.append(folder / name)
+        if (source / folder / 'metrics.csv').is_file():  # transfer metrics, where written
+            files.append(folder / 'metrics.csv')
         files += sorted(p.relative_to(source) for p in (source / folder).glob('*.png'))
     return files
 
@@ -125,15 +132,54 @@ def claim_part(part: str) -> tuple[int, int, str]:
     return (0, int(part), '') if part.isdigit() else (1, 0, part)
 
 
+def _cell(row: dict[str, str]) -> str:
+    """A README cell: the verdict (Holm's beside it when it differs), the effect, interval."""
+    verdict = row.get('verdict', 'not run')
+    if 'verdict_holm' not in row:  # a claims.csv from before the three-way verdicts
+        return f'**{verdict}**' if verdict == 'holds' else verdict
+    text = f'**{verdict}**' if verdict == 'supported' else verdict
+    if row['verdict_holm'] and row['verdict_holm'] != verdict:
+        text += f' (Holm: {row["verdict_holm"]})'
+    if row.get('effect', '') != '':
+        effect, low, high = (float(row[k]) if row[k] != '' else float('nan')
+                             for k in ('effect', 'ci_low', 'ci_high'))
+        if row.get('effect_unit') == 'share':
+            text += f'<br>{effect:.0%} [{low:.0%}, {high:.0%}]'
+        else:
+            text += f'<br>{effect * 100:+.1f} % [{low * 100:+.1f}, {high * 100:+.1f}]'
+    return text
+
+
+def headline(profile: str, rows: list[dict[str, str]], link: str) -> str:
+    """One profile's counts: distinct tests by verdict, raw and with Holm's adjustment."""
+    if not rows or 'verdict_holm' not in rows[0]:
+        held = sum(r.get('holds') == '1' for r in rows)
+        return (f'- `{profile}` profile: **{held} of {len(rows)} claims hold** '
+                f'([report]({link}), data beside it).')
+    seen: dict[str, dict[str, str]] = {}
+    for row in rows:  # a test and its aliases count once
+        names = frozenset([row['claim'], *row['aliases'].split()])
+        seen.setdefault(min(names), row)
+    def count(column: str, what: str) -> int:
+        return sum(r[column] == what for r in seen.values())
+    return (f'- `{profile}` profile: {len(rows)} claims, {len(seen)} distinct tests: '
+            f'**{count("verdict", "supported")} supported, '
+            f'{count("verdict", "contradicted")} contradicted, '
+            f'{count("verdict", "inconclusive")} inconclusive**; with Holm '
+            f'{count("verdict_holm", "supported")} / {count("verdict_holm", "contradicted")} / '
+            f'{count("verdict_holm", "inconclusive")} ([report]({link}), data beside it).')
+
+
 def claims_table(folders: Sequence[Path], readme_dir: Path) -> str:
-    """Markdown: every claim's verdict under each folder's profile, side by side."""
+    """Markdown: every claim's verdict, effect and interval under each profile, side by side."""
     columns = [(folder, *read_claims(folder)) for folder in folders]
     order: list[tuple[int, str]] = []
     figures: dict[tuple[int, str], str] = {}
     # Some statements are written from the data (experiment 7 names the best baseline at
     # each budget), so one claim id can test different statements under two profiles.
     statements: dict[tuple[int, str], dict[str, str]] = {}
-    verdicts: dict[tuple[Path, int, str], str] = {}
+    cells: dict[tuple[Path, int, str], str] = {}
+    aliases: dict[tuple[int, str], set[str]] = {}
     for folder, profile, rows in columns:
         for row in rows:
             key = (int(row['experiment']), row['claim'])
@@ -141,16 +187,19 @@ def claims_table(folders: Sequence[Path], readme_dir: Path) -> str:
                 order.append(key)
                 figures[key] = row['figure']
                 statements[key] = {}
+                aliases[key] = set()
             statements[key][profile] = row['statement']
-            verdicts[(folder, *key)] = row['verdict']
+            cells[(folder, *key)] = _cell(row)
+            aliases[key] |= set(row.get('aliases', '').split())
     order.sort(key=lambda k: (k[0], [claim_part(p) for p in k[1].split('.')]))
     lines = []
     for folder, profile, rows in columns:
-        held = sum(r['holds'] == '1' for r in rows)
-        link = os.path.relpath(folder / 'report.md', readme_dir)
-        lines.append(f'- `{profile}` profile: **{held} of {len(rows)} claims hold** '
-                     f'([report]({link}), data beside it).')
-    lines += ['', '| claim | figure | claim tested | '
+        lines.append(headline(profile, rows, os.path.relpath(folder / 'report.md', readme_dir)))
+    lines += ['', 'Each cell: the verdict (Holm-adjusted beside it where that differs), the '
+              'effect (change relative to the reference condition, or a share) and its 95 % '
+              'bootstrap interval over trials. Test, p, power and trials are in each '
+              "folder's claims.csv and report.", '',
+              '| claim | figure | claim tested | '
               + ' | '.join(f'`{p}`' for _, p, _ in columns) + ' |',
               '|---|---|---|' + '---|' * len(columns)]
     for key in order:
@@ -159,12 +208,69 @@ def claims_table(folders: Sequence[Path], readme_dir: Path) -> str:
             statement = next(iter(by_profile.values()))
         else:
             statement = '<br>'.join(f'`{p}`: {s}' for p, s in by_profile.items())
-        cells = [verdicts.get((folder, *key), 'not run') for folder, _, _ in columns]
-        cells = [f'**{c}**' if c == 'holds' else c for c in cells]
+        if aliases[key]:
+            statement += f' (the same test as {", ".join(sorted(aliases[key]))})'
+        row_cells = [cells.get((folder, *key), 'not run') for folder, _, _ in columns]
         statement = statement.replace('|', '\\|')
-        lines.append(f'| {key[1]} | {figures[key]} | {statement} | ' + ' | '.join(cells)
+        lines.append(f'| {key[1]} | {figures[key]} | {statement} | ' + ' | '.join(row_cells)
                      + ' |')
     return '\n'.join(lines)
+
+
+def rerender(folder: Path) -> list[Path]:
+    """Write a published suite's claims, metrics, figures and report from its data files.
+
+    runs.csv, relevance.csv and manifest.json are only read.
+
+    Returns:
+        The files written.
+
+    Raises:
+        PublishError: If the folder is not a published suite.
+    """
+    from preference_advice_ros.experiments import claims, figures, outputs, published, report
+    from preference_advice_ros.experiments import transfer as transfer_metrics
+    from preference_advice_ros.experiments.results import atomic_write_text, csv_text
+
+    folder = Path(folder)
+    try:
+        suite = published.load(folder)
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise PublishError(f'{folder} cannot be re-rendered: {error}') from None
+    verdicts = claims.load_verdict_settings(suite.settings.max_iterations)
+    written: list[Path] = []
+    sections = []
+    for number, c in suite.conditions.items():
+        spec = suite.experiments[number]
+        figs = sorted(outputs.draw_figures(number, folder, c, suite.stats), key=lambda p: p.stem)
+        rows = transfer_metrics.experiment_metrics(number, c, verdicts.transfer, verdicts.seed)
+        if rows:
+            figs.append(figures.transfer_figure(
+                folder / f'exp{number}' / 'fig_transfer.png',
+                f'Experiment {number}: transfer metrics against the control', rows))
+            path = folder / f'exp{number}' / 'metrics.csv'
+            atomic_write_text(path, csv_text(transfer_metrics.CSV_COLUMNS,
+                                             [r.csv_row() for r in rows]))
+            written.append(path)
+        written += figs
+        checked = claims.check_experiment(number, c, suite.stats, verdicts)
+        sections.append(report.Section(spec, c, figs, checked,
+                                       report.extra_tables(number, c, suite.stats), rows))
+    claims.finalize([c for s in sections for c in s.claims], suite.stats.alpha)
+    path = folder / 'claims.csv'
+    atomic_write_text(path, csv_text(claims.CSV_COLUMNS, claims.csv_rows(
+        [(s.spec.number, s.claims) for s in sections])))
+    written.append(path)
+    path = folder / 'report.md'
+    note = ("Re-rendered by `preference-advice publish --rerender` from this folder's "
+            'runs.csv, relevance.csv and manifest.json (the runs themselves are those the '
+            'manifest describes).')
+    atomic_write_text(path, report.render(
+        sections, settings=suite.settings, stats_settings=suite.stats, config=suite.config,
+        backend=str(suite.manifest.get('backend', 'embedded')), out=folder,
+        verdicts=verdicts, note=note))
+    written.append(path)
+    return written
 
 
 def published_folders(results: Path) -> list[Path]:
@@ -180,6 +286,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--from', dest='source', type=Path, help='a finished suite folder')
     parser.add_argument('--to', dest='destination', type=Path,
                         help='where to publish it (for example docs/results/paper)')
+    parser.add_argument('--rerender', type=Path, action='append', default=[],
+                        metavar='DIR', help="write a published suite's claims, metrics, "
+                        'figures and report again from its data files (repeatable)')
     parser.add_argument('--readme', action='store_true',
                         help="rewrite the README's side-by-side claims table")
     parser.add_argument('--results', type=Path, default=ROOT / 'docs' / 'results',
@@ -189,12 +298,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
     if (args.source is None) != (args.destination is None):
         parser.error('--from and --to go together')
-    if args.source is None and not args.readme:
-        parser.error('nothing to do: give --from DIR --to DIR, --readme, or both')
+    if args.source is None and not args.readme and not args.rerender:
+        parser.error('nothing to do: give --from DIR --to DIR, --rerender DIR, --readme')
     try:
         if args.source is not None:
             written = publish(args.source, args.destination)
             print(f'published {len(written)} files from {args.source} to {args.destination}')
+        for folder in args.rerender:
+            written = rerender(folder)
+            print(f're-rendered {len(written)} files in {folder}')
         if args.readme:
             folders = published_folders(args.results)
             if not folders:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from preference_advice_ros.experiments import anchor, stats
+from preference_advice_ros.experiments import anchor, claims, stats, transfer
 from preference_advice_ros.experiments.claims import ClaimResult
 from preference_advice_ros.experiments.data import ConditionData
 from preference_advice_ros.experiments.settings import Settings, StatsSettings
@@ -26,6 +26,8 @@ class Section:
     figures: list[Path]
     claims: list[ClaimResult]
     extra: list[str] = field(default_factory=list)
+    #: Transfer metrics (transfer.py); None: computed when the report is rendered.
+    transfer: list[transfer.TransferRow] | None = None
 
 
 def _cell(values: np.ndarray) -> str:
@@ -173,17 +175,6 @@ def extra_tables(number: int, c: dict[str, ConditionData], s: StatsSettings) -> 
     return []
 
 
-def _caveats(claims: list[ClaimResult]) -> str:
-    untestable = sum(not c.testable for c in claims)
-    weak = sum(c.testable and c.underpowered for c in claims)
-    notes = []
-    if untestable:
-        notes.append(f'{untestable} not testable with these runs')
-    if weak:
-        notes.append(f'{weak} with too few trials for a significant test')
-    return f' ({"; ".join(notes)})' if notes else ''
-
-
 def _profile_line(config: Configuration) -> str:
     what = {'paper': 'the paper as written', 'rcisl': "the authors' MATLAB code (RCISL)"}
     name = config.profile
@@ -201,8 +192,67 @@ def _escape(text: str) -> str:
     return text.replace('|', '\\|')
 
 
+def censoring_table(section: Section, s: StatsSettings, cap: int, threshold: float) -> list[str]:
+    """The share of runs that hit the iteration cap, per condition and stage."""
+    own = {name: d for name, d in section.conditions.items() if name != 'skill'}
+    runs = min(d.runs for d in own.values())
+    spans = [('transient', stats.window(runs, s.transient_runs, 'transient')),
+             ('final', stats.window(runs, s.final_runs, 'final')), ('all', slice(0, runs))]
+    lines = [f'Runs that hit the {cap}-iteration cap (their iterations and effort are lower '
+             'bounds). Where more than '
+             f"{threshold:.0%} of a claim's runs are capped in either condition, the claim "
+             "compares each trial's median over its runs instead of its mean, and says so.", '',
+             '| condition | ' + ' | '.join(f'capped, {stats.describe_window(span)}'
+                                          for _, span in spans) + ' |',
+             '|---|' + '---:|' * len(spans)]
+    for name, data in own.items():
+        cells = []
+        for _, span in spans:
+            share = stats.capped_share(data.metrics['iterations'][:, span], cap)
+            cells.append(f'**{share:.1%}**' if share > threshold else f'{share:.1%}')
+        lines.append(f'| `{name}` | ' + ' | '.join(cells) + ' |')
+    lines.append('')
+    return lines
+
+
+def _pcell(p: float) -> str:
+    return f'{p:.3g}' if np.isfinite(p) else 'n/a'
+
+
+def claim_rows(section_claims: list[ClaimResult]) -> list[str]:
+    """The claims table of one experiment."""
+    lines = ["| claim | figure | paper's claim | verdict | Holm | effect [95 %] | test | p | "
+             'power | trials | evidence |', '|---|---|---|---|---|---|---|---:|---:|---:|---|']
+    for c in section_claims:
+        if not c.testable:
+            lines.append(f'| {c.key} | {c.figure} | {_escape(c.statement)} | **{c.verdict}** '
+                         f'| | | | | | | {_escape(c.evidence)} |')
+            continue
+        alias = f' (= {", ".join(c.aliases)})' if c.aliases else ''
+        power = f'{c.power:.0%}' if np.isfinite(c.power) else 'n/a'
+        lines.append(f'| {c.key}{alias} | {c.figure} | {_escape(c.statement)} | '
+                     f'**{c.verdict}** | {c.verdict_holm} | {c.effect_text()} | '
+                     f'{_escape(c.test)} | {_pcell(c.p)} | {power} at '
+                     f'{c.smallest_effect:.0%} | {c.trials} | {_escape(c.evidence)} |')
+    return lines
+
+
+def _counts_text(all_claims: list[ClaimResult]) -> str:
+    raw, holm = claims.counts(all_claims), claims.counts(all_claims, holm=True)
+    distinct = sum(raw[o] for o in claims.OUTCOMES)
+    text = (f'{len(all_claims)} claims are {distinct} distinct tests: **{raw["supported"]} '
+            f'supported, {raw["contradicted"]} contradicted, {raw["inconclusive"]} '
+            f"inconclusive**; with Holm's adjustment over the {distinct} tests "
+            f'{holm["supported"]} supported, {holm["contradicted"]} contradicted, '
+            f'{holm["inconclusive"]} inconclusive')
+    if raw.get('not testable'):
+        text += f'; {raw["not testable"]} not testable with these runs'
+    return text
+
+
 def render(sections: list[Section], *, settings: Settings, stats_settings: StatsSettings,
-           config: Configuration, backend: str, out: Path) -> str:
+           config: Configuration, backend: str, out: Path,
+           verdicts: claims.VerdictSettings | None = None, note: str = '') -> str:
     """The whole report as Markdown.
 
     Args:
@@ -212,9 +262,13 @@ def render(sections: list[Section], *, settings: Settings, stats_settings: Stats
         config: The effective configuration (its profile and what changed it).
         backend: Where the teams ran.
         out: The output folder DIR (figure links are relative to it).
+        verdicts: The verdicts' thresholds (None: config/experiments.yaml `stats`).
+        note: A line under the title (for example how the report was re-rendered).
     """
+    verdicts = verdicts or claims.load_verdict_settings(settings.max_iterations)
     all_claims = [c for s in sections for c in s.claims]
-    held = sum(c.holds for c in all_claims)
+    claims.finalize(all_claims, stats_settings.alpha)
+    effects = ', '.join(f'{k} {v:.0%}' for k, v in verdicts.smallest_effect.items())
     lines = [
         "# Preference Advice: the paper's experiments reproduced",
         '',
@@ -233,14 +287,26 @@ def render(sections: list[Section], *, settings: Settings, stats_settings: Stats
         f'{stats_settings.moving_average_mode} moving average, shaded '
         f'{stats_settings.confidence:.0%} confidence band of the mean; standard deviation '
         'figures: across trials at each run, smoothed the same way.',
-        f'- Claims: tested across trials at alpha = {stats_settings.alpha} '
-        '(Mann-Whitney U between conditions, Wilcoxon signed-rank for paired values; see '
-        '`preference_advice_ros/experiments/claims.py`). "No difference" claims hold when no '
-        'significant difference is found, which is weaker evidence than a significant one.',
-        f'- **{held} of {len(all_claims)} claims hold**'
-        f'{_caveats(all_claims)}.',
+        f'- Claims: each ends **supported**, **contradicted** or **inconclusive** against a '
+        f'smallest effect of interest (config/experiments.yaml `stats`: {effects} of the '
+        "reference's mean; claim 3.4: a share above one half). The trial is the replicate. "
+        f'"Fewer / more" claims: one-sided Mann-Whitney U (Wilcoxon signed-rank when paired) at '
+        f'alpha = {stats_settings.alpha}; supported when p < alpha and the 95 % bootstrap '
+        'interval of the effect lies on the claimed side of 0, contradicted when the interval '
+        'rules out an effect of interest in the claimed direction, inconclusive otherwise. '
+        '"No difference" claims: two one-sided t tests at +- the smallest effect (supported '
+        'when both reject; contradicted when the interval lies beyond it). Standard deviation '
+        "claims: each trial's dispersion (mean absolute deviation from the per-run median) "
+        'compared between conditions, the std across trials bootstrapped over trials. Every '
+        'claim gives its power at the smallest effect and the trials per arm that '
+        f'{verdicts.power_target:.0%} power needs. The same comparison of the same data is one '
+        "test, listed with its aliases; Holm's adjustment runs over the distinct tests "
+        '(`preference_advice_ros/experiments/claims.py`).',
+        f'- {_counts_text(all_claims)}.',
         '',
     ]
+    if note:
+        lines[1:1] = ['', note]
     if settings.trials < 5:
         lines += [f'> With {settings.trials} trials these tests have little power: this is a '
                   'smoke test, not a result.', '']
@@ -273,20 +339,22 @@ def render(sections: list[Section], *, settings: Settings, stats_settings: Stats
                 stats_settings.confidence,
                 f'`{anchor.CONDITION}`, profile `{config.profile}`',
                 cap=settings.max_iterations)
-        lines += ['', "| claim | figure | paper's claim | verdict | evidence |",
-                  '|---|---|---|---|---|']
-        for claim in section.claims:
-            verdict = f'**{claim.verdict}**'
-            lines.append(f'| {claim.key} | {claim.figure} | {_escape(claim.statement)} | '
-                         f'{verdict} | {_escape(claim.evidence)} |')
+        lines += [''] + censoring_table(section, stats_settings, verdicts.cap,
+                                        verdicts.censored_share)
+        rows = section.transfer
+        if rows is None:
+            rows = transfer.experiment_metrics(spec.number, section.conditions,
+                                               verdicts.transfer, verdicts.seed)
+        lines += transfer.table(rows, verdicts.transfer)
+        lines += claim_rows(section.claims)
         lines.append('')
     differ = [c for c in all_claims if not c.holds]
     lines += ['## Where we differ from the paper', '']
     if differ:
         for claim in differ:
             lines.append(f'- {claim.key} ({claim.figure}): {claim.statement} — '
-                         f'{claim.verdict}. {claim.evidence}')
+                         f'{claim.verdict} (Holm: {claim.verdict_holm}). {claim.evidence}')
     else:
-        lines.append('Every claim checked holds.')
+        lines.append('Every claim checked is supported.')
     lines.append('')
     return '\n'.join(lines)

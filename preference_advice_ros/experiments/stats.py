@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy import stats as sps
@@ -219,3 +221,245 @@ def wilcoxon_paired(a: np.ndarray, b: np.ndarray, alternative: str = 'less') -> 
     return Comparison('Wilcoxon signed-rank', alternative, float(result.statistic),
                       float(result.pvalue), float(a.mean()), float(b.mean()), a.size, b.size,
                       min(1.0, min_p))
+
+
+# --- effects, intervals, equivalence, power, multiplicity -----------------------------------
+
+#: Asymptotic relative efficiency of the Mann-Whitney / Wilcoxon tests to the t test under
+#: normal data (3 / pi): a rank test on n trials has about the power of a t test on 0.955 n.
+RANK_ARE = 3.0 / math.pi
+
+
+def rng_for(seed: int, *words: object) -> np.random.Generator:
+    """A generator seeded by `seed` and words (the same words give the same draws)."""
+    import zlib
+
+    salt = zlib.crc32('\x1f'.join(map(str, words)).encode('utf-8'))
+    return np.random.default_rng([int(seed), salt])
+
+
+def _percentile_interval(draws: np.ndarray, confidence: float) -> tuple[float, float]:
+    draws = draws[np.isfinite(draws)]
+    if draws.size == 0:
+        return math.nan, math.nan
+    tail = (1.0 - confidence) / 2 * 100
+    low, high = np.percentile(draws, [tail, 100 - tail])
+    return float(low), float(high)
+
+
+def relative_change(a: np.ndarray, b: np.ndarray) -> float:
+    """(mean(a) - mean(b)) / |mean(b)|; NaN when mean(b) is 0."""
+    ma, mb = float(np.mean(a)), float(np.mean(b))
+    return (ma - mb) / abs(mb) if mb else math.nan
+
+
+def bootstrap_relative_change(a: np.ndarray, b: np.ndarray, *, paired: bool, draws: int,
+                              rng: np.random.Generator,
+                              confidence: float = 0.95) -> tuple[float, float]:
+    """Percentile interval of (mean(a) - mean(b)) / |mean(b)|, resampling trials.
+
+    Independent samples are resampled each within itself (stratified by condition); paired
+    samples by resampling the trials' indices once for both.
+    """
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if paired:
+        idx = rng.integers(0, a.size, (draws, a.size))
+        ma, mb = a[idx].mean(axis=1), b[idx].mean(axis=1)
+    else:
+        ma = a[rng.integers(0, a.size, (draws, a.size))].mean(axis=1)
+        mb = b[rng.integers(0, b.size, (draws, b.size))].mean(axis=1)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        change = (ma - mb) / np.abs(mb)
+    return _percentile_interval(change, confidence)
+
+
+def bootstrap_std_change(a: np.ndarray, b: np.ndarray, *, draws: int, rng: np.random.Generator,
+                         confidence: float = 0.95) -> tuple[float, float, float]:
+    """The change of the std across trials, trials resampled: (estimate, low, high).
+
+    The statistic is mean over runs of the std across trials (ddof 1) of `a` `[trials, runs]`
+    over the same of `b`, minus 1. Whole trials are resampled, each condition within itself:
+    the replicate is the trial, never the run.
+    """
+    a, b = np.asarray(a, float), np.asarray(b, float)
+
+    def spread(x: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        out = np.empty(idx.shape[0])
+        for k in range(0, idx.shape[0], 500):  # bounded memory: 500 resamples at a time
+            out[k:k + 500] = x[idx[k:k + 500]].std(axis=1, ddof=1).mean(axis=1)
+        return out
+
+    estimate = float(a.std(axis=0, ddof=1).mean() / b.std(axis=0, ddof=1).mean() - 1.0)
+    sa = spread(a, rng.integers(0, a.shape[0], (draws, a.shape[0])))
+    sb = spread(b, rng.integers(0, b.shape[0], (draws, b.shape[0])))
+    with np.errstate(divide='ignore', invalid='ignore'):
+        low, high = _percentile_interval(sa / sb - 1.0, confidence)
+    return estimate, low, high
+
+
+def trial_dispersion(values: np.ndarray) -> np.ndarray:
+    """Each trial's mean absolute deviation from the per-run median across trials: `[trials]`.
+
+    The Brown-Forsythe form of a dispersion per replicate: comparing these between two
+    conditions tests their spread across trials with the trial as the unit.
+    """
+    x = np.asarray(values, float)
+    return np.abs(x - np.median(x, axis=0)).mean(axis=1)
+
+
+def _welch_parts(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
+    va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
+    se = math.sqrt(va + vb)
+    if va + vb == 0:
+        return se, math.inf
+    df = (va + vb) ** 2 / (va ** 2 / (a.size - 1) + vb ** 2 / (b.size - 1))
+    return se, df
+
+
+def shifted_welch(a: np.ndarray, b: np.ndarray, shift: float, alternative: str) -> float:
+    """The p-value of Welch's t test of mean(a) - mean(b) against `shift` ('greater' or 'less')."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    se, df = _welch_parts(a, b)
+    diff = a.mean() - b.mean() - shift
+    if se == 0:
+        return 0.0 if (diff > 0 if alternative == 'greater' else diff < 0) else 1.0
+    t = diff / se
+    return float(sps.t.sf(t, df) if alternative == 'greater' else sps.t.cdf(t, df))
+
+
+def tost(a: np.ndarray, b: np.ndarray, margin: float, paired: bool = False) -> float:
+    """Two one-sided tests of |mean(a) - mean(b)| < margin: the larger of their p-values.
+
+    Welch's t for independent samples, the one-sample t of the differences when paired.
+    """
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if paired:
+        d = a - b
+        if d.size < 2:
+            return 1.0
+        se = d.std(ddof=1) / math.sqrt(d.size)
+        if se == 0:
+            return 0.0 if abs(d.mean()) < margin else 1.0
+        lower = sps.t.sf((d.mean() + margin) / se, d.size - 1)
+        upper = sps.t.cdf((d.mean() - margin) / se, d.size - 1)
+        return float(max(lower, upper))
+    if a.size < 2 or b.size < 2:
+        return 1.0
+    return max(shifted_welch(a, b, -margin, 'greater'), shifted_welch(a, b, margin, 'less'))
+
+
+def power_shift(shift: float, sd: float, n_a: int, n_b: int | None = None, *,
+                alpha: float = 0.05, are: float = 1.0) -> float:
+    """Power of a one-sided t test to find a true `shift` (> 0) with standard deviation `sd`.
+
+    Two independent samples of `n_a` and `n_b`, or one sample (paired differences) when
+    `n_b` is None. `are` scales the sample sizes (RANK_ARE for the rank tests).
+    """
+    if not (sd > 0 and np.isfinite(sd)):
+        return 1.0 if shift > 0 else math.nan
+    if n_b is None:
+        n_eff, df = n_a * are, n_a - 1
+    else:
+        n_eff, df = are * n_a * n_b / (n_a + n_b), n_a + n_b - 2
+    if df < 1:
+        return math.nan
+    ncp = shift / sd * math.sqrt(n_eff)
+    return float(sps.nct.sf(sps.t.ppf(1 - alpha, df), df, ncp))
+
+
+def power_tost(margin: float, sd: float, n_a: int, n_b: int | None = None, *,
+               alpha: float = 0.05) -> float:
+    """Power of the two one-sided t tests at +-`margin` when the true difference is 0."""
+    if not (sd > 0 and np.isfinite(sd)):
+        return 1.0
+    if n_b is None:
+        se, df = sd / math.sqrt(n_a), n_a - 1
+    else:
+        se, df = sd * math.sqrt(1 / n_a + 1 / n_b), n_a + n_b - 2
+    if df < 1:
+        return math.nan
+    reach = margin / se - sps.t.ppf(1 - alpha, df)
+    return float(max(0.0, 2 * sps.t.cdf(reach, df) - 1)) if reach > 0 else 0.0
+
+
+def power_noninferiority(margin: float, sd: float, n_a: int, n_b: int, *,
+                         alpha: float = 0.05) -> float:
+    """Power of a one-sided t test against a shift of `margin` when the true shift is 0."""
+    return power_shift(margin, sd, n_a, n_b, alpha=alpha)
+
+
+def trials_for_power(power: Callable[[int], float], target: float = 0.8,
+                     most: int = 2000) -> int | None:
+    """The fewest trials per arm n >= 2 with power(n) >= target; None if above `most`."""
+    lo = 2
+    if power(most) < target:
+        return None
+    hi = most
+    while lo < hi:  # power grows with n
+        mid = (lo + hi) // 2
+        if power(mid) >= target:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
+def holm(p_values: Sequence[float]) -> list[float]:
+    """Holm's step-down adjusted p-values (NaN stays NaN and is not counted)."""
+    p = np.asarray(p_values, float)
+    finite = np.flatnonzero(np.isfinite(p))
+    out = np.full(p.shape, math.nan)
+    m = finite.size
+    order = finite[np.argsort(p[finite], kind='stable')]
+    running = 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * p[i]))
+        out[i] = running
+    return out.tolist()
+
+
+# --- aggregates over trials (Agarwal et al. 2021) -------------------------------------------
+
+
+def iqm(values: np.ndarray) -> float | np.ndarray:
+    """Interquartile mean over the last axis: the mean of the middle 50 % (scipy's trim_mean)."""
+    out = sps.trim_mean(np.asarray(values, float), 0.25, axis=-1)
+    return float(out) if np.ndim(out) == 0 else out
+
+
+def probability_of_improvement(a: np.ndarray, b: np.ndarray,
+                               lower_is_better: bool = True) -> float | np.ndarray:
+    """P(a trial of a beats a trial of b), ties counted half: U / (n_a n_b), over the last axis."""
+    a, b = np.asarray(a, float)[..., :, None], np.asarray(b, float)[..., None, :]
+    better = (a < b) if lower_is_better else (a > b)
+    out = better.mean(axis=(-2, -1)) + 0.5 * (a == b).mean(axis=(-2, -1))
+    return float(out) if np.ndim(out) == 0 else out
+
+
+def stratified_bootstrap(statistic: Callable[..., Any], samples: Sequence[np.ndarray], *,
+                         draws: int, rng: np.random.Generator,
+                         confidence: float = 0.95) -> tuple[float, float, float]:
+    """`statistic(*samples)` with a percentile interval, each sample resampled within itself.
+
+    Args:
+        statistic: Reduces the last axis of each sample (it gets `[draws, n]` arrays when
+            resampled, `[n]` for the estimate).
+        samples: One array of per-trial values per condition (the strata).
+        draws: Bootstrap resamples.
+        rng: The generator (seeded by the caller, for determinism).
+        confidence: The interval's level.
+
+    Returns:
+        (estimate, low, high).
+    """
+    samples = [np.asarray(s, float) for s in samples]
+    estimate = float(statistic(*samples))
+    resampled = [s[rng.integers(0, s.size, (draws, s.size))] for s in samples]
+    low, high = _percentile_interval(np.asarray(statistic(*resampled), float), confidence)
+    return estimate, low, high
+
+
+def capped_share(iterations: np.ndarray, cap: int) -> float:
+    """The share of runs (all trials) that hit the iteration cap."""
+    x = np.asarray(iterations, float)
+    return float((x >= cap).mean()) if x.size else math.nan

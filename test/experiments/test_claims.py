@@ -81,7 +81,7 @@ def test_relevance_ranked_by_experience_and_falling_requests():
                                      claims.Checker(StatsSettings())))
     assert got['3.1'].holds
     assert got['3.3'].holds and got['3.4'].holds
-    assert 'ranks first at 100%' in got['3.4'].evidence
+    assert 'ranks first: 100%' in got['3.4'].evidence
     swapped = {'expert_S-NR_10': relevance['expert_S-NR_100'],
                'expert_S-NR_50': relevance['expert_S-NR_50'],
                'expert_S-NR_100': relevance['expert_S-NR_10']}
@@ -97,8 +97,9 @@ def test_two_trials_are_flagged_as_too_few():
                np.full((2, 10), 0.3))
     result = claims.Checker(StatsSettings()).differ('x', 'fig2a', 's', pa, na, 'iterations',
                                                     'transient', 'less')
-    assert not result.holds and result.underpowered
-    assert 'too few trials' in result.verdict
+    # a one-sided Mann-Whitney U test of 2 vs 2 trials cannot go below p = 1/6
+    assert not result.holds and result.underpowered and result.power == 0.0
+    assert result.verdict == 'inconclusive'
 
 
 def test_too_few_runs_make_a_claim_untestable_not_a_crash():
