@@ -180,12 +180,13 @@ def test_readme_params_describe_get_set_live_and_read_only(team: Team):
     assert run(GET, team.env, team.cwd).stdout.strip() == 'Double value is: 1.0'  # team.yaml
     assert 'Set parameter successful' in run(SET_LIVE, team.env, team.cwd).stdout
     assert run(GET, team.env, team.cwd).stdout.strip() == 'Double value is: 0.2'
-    # Honoured live: robot_0 now waits 0.2 s for a tick it has not learned, and says so.
+    # A tick the lockstep cannot reach is refused at once, whatever the timeout (a request
+    # for it must not hold the robot's advice thread).
     future = ('ros2 service call /robot_0/request_advice '
               'preference_advice_interfaces/srv/RequestAdvice '
               '"{requester: robot_1, state: 5, tick: 18446744073709551000}"')
     late = run(future, team.env, team.cwd)
-    assert 'has not learned tick 18446744073709551000 within 0.2 s' in late.stdout, late.stdout
+    assert 'tick 18446744073709551000 is out of reach' in late.stdout, late.stdout
     refused = run(SET_READ_ONLY, team.env, team.cwd)
     assert 'Trying to set a read-only parameter: robot_type' in refused.stdout, refused.stdout
     assert 'Read-only' in run('ros2 param describe /robot_0/robot_node robot_type', team.env,
