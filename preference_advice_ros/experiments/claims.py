@@ -276,8 +276,10 @@ def _directional(p: float, low: float, high: float, alpha: float, delta: float,
     Supported needs the test and the interval to agree: p < alpha and the interval wholly on
     the claimed side of no change.
     """
-    refuted = bool(low > -delta) if alternative == 'less' else bool(high < delta)
     agrees = bool(high < 0) if alternative == 'less' else bool(low > 0)
+    # An interval wholly on the claimed side shows an effect in that direction, if a small
+    # one: that never contradicts the claim.
+    refuted = (bool(low > -delta) if alternative == 'less' else bool(high < delta)) and not agrees
     if p < alpha and agrees:
         return 'supported', refuted
     return ('contradicted' if refuted else 'inconclusive'), refuted
