@@ -466,7 +466,7 @@ class PreferenceAdvice(_Counters):
             self._set_local_tables(tables, advisers)
         buffer, start = rng.window(self._window)  # type: ignore[attr-defined]
         # Every answer comes from a table: one call, which always completes.
-        result = _k.decide_with_tables(self._fw, self._iw, buffer, tables[0], state, start)
+        result = self._decide(self._fw, self._iw, buffer, state, start, *self._arguments)
         rng.advance((result >> 16) & 0xFFFF)  # type: ignore[attr-defined]
         polled = (result >> 32) & 0xFFFF
         if polled:
@@ -501,6 +501,13 @@ class PreferenceAdvice(_Counters):
         self._omega_writes = relevance.writes
         self._omega_unknown = sum(not dict.__contains__(relevance, x) for x in names)
         self._window = 3 * m + 3  # numbers enough for any decision
+        arrays = tables[0]
+        if len(arrays) <= _k.MAX_LOCAL_TABLES:
+            self._decide = _k.decide_with_tables
+            self._arguments = (m, *arrays, *(_k.NO_TABLE,) * (_k.MAX_LOCAL_TABLES - len(arrays)))
+        else:
+            self._decide = _k.decide_with_table_tuple
+            self._arguments = (arrays,)
 
     def local_decision(self, serial: int) -> Decision:
         """The Decision of the `act_local` that returned `serial`.

@@ -132,6 +132,7 @@ class RobotAgent:
         self._plain = type(self.mechanism) is NoAdvice
         self._policy_floats = self.learner.policy_floats
         self._probs = np.empty(self._n)
+        self._row = np.empty(self._n)  # own_action's scratch
         self._tables_of: tuple[tuple[Adviser, ...], tuple] = ((), ())
         self._reset_run()
 
@@ -231,7 +232,7 @@ class RobotAgent:
         if self._plain or tables:
             if self._plain:  # NoAdvice.decide would return p_o(s) as it is
                 action = own_action(self._arrays, self._policy_floats, state, rng.random(),
-                                    self._probs)
+                                    self._probs, self._row)
                 serial = -1  # the record is Decision(p_o(s)), p_o(s) in self._probs
             else:
                 action, serial = self.mechanism.act_local(  # type: ignore[union-attr]

@@ -31,6 +31,11 @@ import math
 import numpy as np
 from numba import njit
 
+borrowing = njit(cache=True, _nrt=False)
+"""For the kernels Python calls at every step: they borrow their arrays for the call (the
+caller holds them) and allocate none, so numba's reference counts are left out (`_nrt`):
+with them each array argument costs ~70 ns to unbox and every slice two atomic updates."""
+
 # A subnormal Q gap would make tau infinite and inf * 0 = NaN: cap it (still greedy).
 TAU_MAX = 1e300
 ACCEPT, SKIP, CEASE = 0, 1, 2
@@ -230,37 +235,35 @@ def advice_reward(accepted: bool, psi_o: float, psi_hat: float, delta: float) ->
 
 
 @njit(cache=True)
-def policy(q: np.ndarray, tv: np.ndarray, s: int, p_min: float, modified: bool, fill: float,
+def policy(t: np.ndarray, s: int, p_min: float, modified: bool, fill: float,
            out: np.ndarray) -> None:
-    """A learner's p(s, .) from its flat float32 Q table and visit counts, into out."""
-    _policy(q, tv, s, p_min, modified, fill, out, np.empty(out.shape[0]))
+    """A learner's p(s, .) (eqs 6, 16) from its tables t (`learner_tables`), into out."""
+    _policy(t, s, p_min, modified, fill, out, np.empty(out.shape[0]))
 
 
 @njit(cache=True)
-def _policy(q: np.ndarray, tv: np.ndarray, s: int, p_min: float, modified: bool, fill: float,
+def _policy(t: np.ndarray, s: int, p_min: float, modified: bool, fill: float,
             out: np.ndarray, row: np.ndarray) -> None:
-    n = out.shape[0]
-    for a in range(n):
-        row[a] = q[s * n + a]  # float32 -> double, exactly
-    filled_boltzmann(row, float(tv[s]), p_min, modified, fill, out)
+    q_values(t, s, row)
+    filled_boltzmann(row, temperature_visit_count(t, s), p_min, modified, fill, out)
 
 
-@njit(cache=True)
-def answer(q: np.ndarray, tv: np.ndarray, s: int, p_min: float, modified: bool, fill: float,
+@borrowing
+def answer(t: np.ndarray, s: int, p_min: float, modified: bool, fill: float,
            p: np.ndarray, k: np.ndarray) -> float:
     """A learner's advice for s: p(s, .) and K(s) (eq 9) into p and k; returns psi(s)."""
-    _policy(q, tv, s, p_min, modified, fill, p, k)  # k is the row's scratch first
+    _policy(t, s, p_min, modified, fill, p, k)  # k is the row's scratch first
     return preference_levels(p, k)
 
 
-@njit(cache=True)
-def own_action(t: np.ndarray, pp: np.ndarray, s: int, u: float, out: np.ndarray) -> int:
-    """A learner's p(s, .) (`policy`) into out and the action u picks.
+@borrowing
+def own_action(t: np.ndarray, pp: np.ndarray, s: int, u: float, out: np.ndarray,
+               row: np.ndarray) -> int:
+    """A learner's p(s, .) (`policy`) into out and the action u picks (row: scratch).
 
     t: the learner's `learner_tables`; pp: its policy's parameters (p_min, modified, fill).
     """
-    _policy(q_table(t), temperature_visits(t), s, pp[0], pp[1] != 0.0, pp[2], out,
-            np.empty(out.shape[0]))
+    _policy(t, s, pp[0], pp[1] != 0.0, pp[2], out, row)
     return sample(out, u)
 
 
@@ -315,43 +318,56 @@ def _field(t: np.ndarray, slot: int) -> int:
     return np.int64(t[slot])  # uint32 arithmetic would widen mixed sums to float
 
 
-@njit(cache=True)
-def q_table(t: np.ndarray) -> np.ndarray:
-    """Q(s, a) at s * n + a, float32 (a view of t)."""
-    return t[T_HEADER:T_HEADER + _field(t, T_STATES) * _field(t, T_ACTIONS)].view(np.float32)
+# Where each count is in t (and Q in t.view(np.float32)): indices, not views, as the kernels
+# Python calls keep no reference counts (`borrowing`) and so return no arrays.
 
 
 @njit(cache=True)
-def visit_counts(t: np.ndarray) -> np.ndarray:
-    """v_t(s), the visits counted in the learn phase (a view of t)."""
-    at = _field(t, T_VISITS)
-    return t[at:at + _field(t, T_STATES)]
+def q_index(t: np.ndarray, s: int, a: int) -> int:
+    """Q(s, a) is t.view(np.float32)[q_index(t, s, a)]."""
+    return T_HEADER + s * _field(t, T_ACTIONS) + a
 
 
 @njit(cache=True)
-def update_counts(t: np.ndarray) -> np.ndarray:
-    """The updates of each state, when the learner counts them (else empty)."""
-    at = _field(t, T_UPDATES)
-    return t[at:at + (_field(t, T_STATES) if at != 0 else 0)]
+def visits_index(t: np.ndarray, s: int) -> int:
+    """v_t(s), the visits counted in the learn phase, is t[visits_index(t, s)]."""
+    return _field(t, T_VISITS) + s
 
 
 @njit(cache=True)
-def state_action_counts(t: np.ndarray) -> np.ndarray:
-    """The updates of each (s, a) at s * n + a, when the learner counts them (else empty)."""
-    at = _field(t, T_SA)
-    return t[at:at + (_field(t, T_STATES) * _field(t, T_ACTIONS) if at != 0 else 0)]
+def temperature_index(t: np.ndarray, s: int) -> int:
+    """The v_t(s) of the temperature, eq 17 and the meta state: the updates when counted."""
+    return _field(t, T_UPDATES) + s if t[T_UPDATES] != 0 else visits_index(t, s)
 
 
 @njit(cache=True)
-def temperature_visits(t: np.ndarray) -> np.ndarray:
-    """The v_t(s) of the temperature, eq 17 and the meta state: updates when counted."""
-    return update_counts(t) if _field(t, T_UPDATES) != 0 else visit_counts(t)
+def q_values(t: np.ndarray, s: int, out: np.ndarray) -> None:
+    """Q(s, .) into out, widened to double (exactly)."""
+    q = t.view(np.float32)
+    at = q_index(t, s, 0)
+    for a in range(out.shape[0]):
+        out[a] = q[at + a]
+
+
+@njit(cache=True)
+def temperature_visit_count(t: np.ndarray, s: int) -> float:
+    """The temperature's v_t(s) as a double."""
+    return float(t[temperature_index(t, s)])
+
+
+@njit(cache=True)
+def count(t: np.ndarray, i: int) -> int:
+    """Visit saturation: t[i] += 1 unless it is 2^32 - 1; returns the count before."""
+    v = np.int64(t[i])
+    if v < MAX_COUNT:
+        t[i] = _uint32_np(v + 1)
+    return v
 
 
 # --- the learning update (eqs 4 and 5) ------------------------------------------------------
 
 
-@njit(cache=True)
+@borrowing
 def td_update(t: np.ndarray, par: np.ndarray, s: int, a: int, r: float, s_next: int,
               a_next: int) -> float:
     """Eq 4 (Q-learning) or eq 5 (SARSA(0), t[T_SARSA]) for Q(s, a); returns the new value.
@@ -362,11 +378,11 @@ def td_update(t: np.ndarray, par: np.ndarray, s: int, a: int, r: float, s_next: 
     saturate at 2^32 - 1. Arithmetic in double, Q stored as float32.
     """
     n = _field(t, T_ACTIONS)
-    q = q_table(t)
+    q = t.view(np.float32)
     if s_next < 0:
         target = r
     else:
-        j = s_next * n
+        j = q_index(t, s_next, 0)
         if t[T_SARSA] != 0:
             target = r + par[P_GAMMA] * np.float64(q[j + a_next])
         else:
@@ -376,41 +392,31 @@ def td_update(t: np.ndarray, par: np.ndarray, s: int, a: int, r: float, s_next: 
                 if x > hi:
                     hi = x
             target = r + par[P_GAMMA] * hi
-    i = s * n + a
+    i = q_index(t, s, a)
     alpha = learning_rate(t, par, s, a, True)
     old = np.float64(q[i])
     q[i] = old + alpha * (target - old)
     return np.float64(q[i])
 
 
-@njit(cache=True)
-def _count(counts: np.ndarray, i: int) -> int:
-    """Visit saturation: counts[i] += 1 unless at 2^32 - 1; returns the count before."""
-    v = np.int64(counts[i])
-    if v < MAX_COUNT:
-        counts[i] = _uint32_np(v + 1)
-    return v
-
-
-@njit(cache=True)
-def learning_rate(t: np.ndarray, par: np.ndarray, s: int, a: int, count: bool) -> float:
-    """The learning rate of the update of (s, a) (`td_update`); count: count this update."""
+@borrowing
+def learning_rate(t: np.ndarray, par: np.ndarray, s: int, a: int, count_it: bool) -> float:
+    """The learning rate of the update of (s, a) (`td_update`); count_it: count this update."""
     if t[T_SA] == 0:
-        v = np.int64(visit_counts(t)[s])
+        v = np.int64(t[visits_index(t, s)])
     else:  # updates of (s, a): RCISL's exp_table(s, a) counts the earlier ones
-        sa = state_action_counts(t)
-        i = s * _field(t, T_ACTIONS) + a
-        v = _count(sa, i) if count else np.int64(sa[i])
+        i = _field(t, T_SA) + s * _field(t, T_ACTIONS) + a
+        v = count(t, i) if count_it else np.int64(t[i])
         if v < MAX_COUNT and t[T_EARLIER] == 0:
             v += 1
-    if count and t[T_UPDATES] != 0:
-        _count(update_counts(t), s)
+    if count_it and t[T_UPDATES] != 0:
+        count(t, temperature_index(t, s))
     if v < par.shape[0] - P_ALPHA:
         return par[P_ALPHA + v]
     return (1.0 + np.float64(v)) ** -par[P_EXPONENT]
 
 
-@njit(cache=True)
+@borrowing
 def learn_step(t: np.ndarray, par: np.ndarray, s: int, a: int, r: float, state: int,
                terminal: bool) -> None:
     """A learning robot's learn phase: `td_update` of (s, a), then v_t(state) += 1.
@@ -420,7 +426,7 @@ def learn_step(t: np.ndarray, par: np.ndarray, s: int, a: int, r: float, state: 
     """
     td_update(t, par, s, a, r, -1 if terminal else state, -1)
     if not terminal:
-        _count(visit_counts(t), state)
+        count(t, visits_index(t, state))
 
 
 # --- Algorithm 1 ----------------------------------------------------------------------------
@@ -621,10 +627,8 @@ def preference_advice(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tables: 
     order = iw[iw[I_AT_ORDER]:iw[I_AT_ORDER] + m]
     if own:
         t0 = tables[0]
-        v0 = temperature_visits(t0)
-        _policy(q_table(t0), v0, state, fw[at_par], fw[at_par + 1] != 0.0, fw[at_par + 2],
-                p_own, sp)
-        fw[F_VISITS] = float(v0[state])
+        _policy(t0, state, fw[at_par], fw[at_par + 1] != 0.0, fw[at_par + 2], p_own, sp)
+        fw[F_VISITS] = temperature_visit_count(t0, state)
     v = fw[F_VISITS]
     if v < 1.0:
         v = 1.0
@@ -675,7 +679,7 @@ def preference_advice(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tables: 
     if slot < 0:
         return _finish(fw, iw, rbuf, p_own, k_cur, p_out, undo)
     _log(iw, slot, LOG_POLLED)
-    p_cur[:] = p_own
+    _copy(p_own, p_cur)
     psi_first = psi_cur  # eq 20's baseline with reward_baseline 'initial' (RCISL)
     psi_m = fw[at_psi + slot]
     more = psi_m > psi_cur if strict else psi_m >= psi_cur
@@ -695,8 +699,8 @@ def preference_advice(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tables: 
             reward = advice_reward(True, psi_base, psi_hat, fw[F_DELTA])
             iw[at_log + iw[I_N_LOG] - 1] = slot * 4 + LOG_ACCEPTED
         else:
-            k_hat[:] = k_cur
-            p_hat[:] = p_cur
+            _copy(k_cur, k_hat)
+            _copy(p_cur, p_hat)
             psi_hat = psi_cur
             reward = advice_reward(False, psi_base, psi_base, 1.0)
         following = -1
@@ -718,8 +722,8 @@ def preference_advice(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tables: 
         more = psi_next > psi_hat if strict else psi_next >= psi_hat
         s_next = meta_state(psi_hat, more, exp_bin, pb, eb)
         undo = _learn(fw, iw, s_a, a_a, reward, s_next, undo)
-        k_cur[:] = k_hat
-        p_cur[:] = p_hat
+        _copy(k_hat, k_cur)
+        _copy(p_hat, p_cur)
         psi_cur = psi_hat
         if following < 0:
             break
@@ -731,15 +735,32 @@ def preference_advice(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tables: 
     return _finish(fw, iw, rbuf, p_cur, k_cur, p_out, undo)
 
 
-@njit(cache=True)
-def decide_with_tables(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tables: tuple,
-                       state: int, r_start: int) -> int:
-    """`preference_advice` for an advisee and advisers that all have tables (one call).
+# numba unboxes an array argument in ~10 ns but a tuple of arrays in ~50 ns per array and
+# more, so `decide_with_tables` takes the tables as arguments, up to this many (the rest
+# `NO_TABLE`).
+MAX_LOCAL_TABLES = 6
+NO_TABLE = np.zeros(T_HEADER, dtype=np.uint32)
 
-    tables: the advisee's `learner_tables`, then one per adviser (m = len(tables) - 1). The
-    numbers from rbuf[r_start] on must cover the decision (3 m + 3 do). Returns the
+
+@borrowing
+def decide_with_tables(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, state: int,
+                       r_start: int, m: int, t0: np.ndarray, t1: np.ndarray, t2: np.ndarray,
+                       t3: np.ndarray, t4: np.ndarray, t5: np.ndarray) -> int:
+    """`preference_advice` for an advisee and m <= 5 advisers that all have tables (one call).
+
+    t0: the advisee's `learner_tables`; t1 ... tm: the advisers' (the others `NO_TABLE`).
+    The numbers from rbuf[r_start] on must cover the decision (3 m + 3 do). Returns the
     `outcome`.
     """
+    preference_advice(fw, iw, rbuf, (t0, t1, t2, t3, t4, t5), m, state, True, r_start,
+                      rbuf.shape[0], m + 1, True)
+    return outcome(iw)
+
+
+@borrowing
+def decide_with_table_tuple(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tables: tuple,
+                            state: int, r_start: int) -> int:
+    """`decide_with_tables` for any number of advisers: tables[0] the advisee's, then theirs."""
     m = len(tables) - 1
     preference_advice(fw, iw, rbuf, tables, m, state, True, r_start, rbuf.shape[0], m + 1,
                       True)
@@ -762,13 +783,19 @@ def _status(fw: np.ndarray, iw: np.ndarray, tables: tuple, j: int, first_table: 
         t = j + first_table
         par = iw[I_AT_TAB_PAR] + 3 * t
         at_k = iw[I_AT_K_ANS] + j * n
-        table = tables[t]
-        fw[iw[I_AT_PSI_ANS] + j] = answer(q_table(table), temperature_visits(table), state,
-                                          fw[par], fw[par + 1] != 0.0, fw[par + 2], p_m, k_m)
-        fw[at_k:at_k + n] = k_m
+        fw[iw[I_AT_PSI_ANS] + j] = answer(tables[t], state, fw[par], fw[par + 1] != 0.0,
+                                          fw[par + 2], p_m, k_m)
+        _copy(k_m, fw[at_k:at_k + n])
         iw[iw[I_AT_ANS] + j] = GIVEN
         return GIVEN
     return status
+
+
+@njit(cache=True)
+def _copy(source: np.ndarray, target: np.ndarray) -> None:
+    """target[:] = source, element by element (numba's slice copy needs reference counts)."""
+    for i in range(source.shape[0]):
+        target[i] = source[i]
 
 
 @njit(cache=True)
@@ -817,7 +844,7 @@ def _finish(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, p: np.ndarray, k: 
         advised_probabilities(k, True, p_out)
         iw[I_CHANGED] = 1
     else:
-        p_out[:] = p
+        _copy(p, p_out)
     if iw[I_SAMPLE] != 0:
         u = _draw(rbuf, iw)
         if iw[I_R_SHORT]:

@@ -135,7 +135,6 @@ class TabularLearner:
         self.updates = t[u_at:u_at + s] if u_at else None
         #: The count the temperature, eq 17 and the meta state read as v_t(s).
         self.temperature_visits = self.updates if self.updates is not None else self.visits
-        self._flat_q = self.q.reshape(-1)
         # memoryviews read and write single values as Python numbers, faster than numpy.
         words = memoryview(t)
         self._qa = words.cast('B')[4 * q_at:4 * (q_at + s * n)].cast('f')
@@ -166,8 +165,7 @@ class TabularLearner:
         """Return the GLIE Boltzmann probabilities p(s, .) (eqs 6, 16, floor p_min)."""
         self._check_state(s)
         out = np.empty(self.n_actions)
-        kernels.policy(self._flat_q, self.temperature_visits, s, self._p_min, self._modified,
-                       self._fill, out)
+        kernels.policy(self.tables, s, self._p_min, self._modified, self._fill, out)
         return out.tolist()
 
     def advice(self, s: int) -> Advice:
@@ -178,8 +176,7 @@ class TabularLearner:
         row = self._qa[s * n:s * n + n].tolist()
         p = np.empty(n)
         k = np.empty(n)
-        psi = kernels.answer(self._flat_q, self.temperature_visits, s, self._p_min,
-                             self._modified, self._fill, p, k)
+        psi = kernels.answer(self.tables, s, self._p_min, self._modified, self._fill, p, k)
         return make_advice(tuple(k.tolist()), psi, self._tva[s] >= 1, tuple(p.tolist()),
                            math.fsum(row), tuple(row))
 
