@@ -14,7 +14,9 @@ widened to double before any arithmetic). The trajectory pins (test/experiments/
 hold these bits.
 
 Algorithm 1 runs in one compiled call, `preference_advice`, on a mechanism's packed buffers
-(`PreferenceAdvice` in advice.py lays them out; the F_* and I_* constants name the slots).
+(`PreferenceAdvice` in advice.py lays them out; the F_* and I_* constants name the slots);
+core/algorithm1.py is its executable specification in plain Python over the same equations
+(the meta-MDP's among them), and test_core_algorithm1.py holds the two to the same decisions.
 Advisers are polled lazily, in relevance order, as the paper says: an adviser whose advice
 is not known yet makes the kernel undo what it changed and return the adviser's slot; the
 caller asks that adviser and calls again (the kernel is a pure function of its buffers, so
@@ -758,8 +760,8 @@ def decide_with_tables(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, state: 
 
 
 @borrowing
-def decide_with_table_tuple(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tables: tuple,
-                            state: int, r_start: int) -> int:
+def decide_with_table_tuple(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, state: int,
+                            r_start: int, tables: tuple) -> int:
     """`decide_with_tables` for any number of advisers: tables[0] the advisee's, then theirs."""
     m = len(tables) - 1
     preference_advice(fw, iw, rbuf, tables, m, state, True, r_start, rbuf.shape[0], m + 1,

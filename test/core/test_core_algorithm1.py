@@ -255,3 +255,35 @@ def test_every_other_mechanism_acts_as_its_rule_then_the_draw(kind: str) -> None
             agent.end_run()
     assert advised > 0 or kind == 'none'
 
+
+
+def test_more_local_advisers_than_table_arguments_decide_as_algorithm_1() -> None:
+    """Seven local advisers: beyond `decide_with_tables`' arguments, the tuple entry point."""
+    params = PreferenceAdviceParams(epsilon=0.2)
+    team = _team('preference_advice', LearnerParams(), 11, size=8, mechanism_params=params)
+    rng = np.random.default_rng(12)
+    polled = 0
+    for _ in range(150):
+        state = int(rng.integers(0, N_STATES))
+        for agent in team[:3]:
+            others = [a for a in team if a is not agent]
+            polled += len(_check_preference_advice(agent, state, others, others).polled)
+            agent.learn(int(rng.integers(0, N_STATES)), float(rng.normal()), False)
+    assert polled > 300
+
+
+def test_a_deep_copied_learner_has_tables_of_its_own() -> None:
+    agent = _team('none', RCISL_LEARNER, 13, size=1)[0]
+    learner = agent.learner
+    snapshot = copy.deepcopy(learner)
+    before = {name: a.copy() for name, a in learner.state_arrays().items()}
+    for name, array in snapshot.state_arrays().items():
+        assert array.tobytes() == before[name].tobytes()
+        assert not np.shares_memory(array, learner.tables)
+    for _ in range(50):  # the copy learns; the original does not change
+        snapshot.update(3, 1, 2.0, 4, False)
+        snapshot.count_visit(4)
+    for name, array in learner.state_arrays().items():
+        assert array.tobytes() == before[name].tobytes(), name
+    assert snapshot.q[3, 1] != learner.q[3, 1]
+    assert snapshot.advice(3).preferences != learner.advice(3).preferences
