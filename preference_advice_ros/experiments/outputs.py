@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 
-from preference_advice_ros.experiments import claims, figures, report, results
+from preference_advice_ros.experiments import claims, figures, report, results, transfer
 from preference_advice_ros.experiments.data import ConditionData, load_condition
 from preference_advice_ros.experiments.options import Plan, SuiteOptions
-from preference_advice_ros.experiments.settings import StatsSettings
+from preference_advice_ros.experiments.settings import Settings, StatsSettings
+from preference_advice_ros.experiments.specs import ExperimentSpec
+from preference_advice_ros.profiles import Configuration
 
 #: Figure file -> (kind, metric) for the experiments with the same layout (1 and 2).
 _TEAM_FIGURES = (('a', 'mean', 'iterations'), ('b', 'mean', 'effort'))
@@ -151,14 +154,66 @@ def _exp7_figures(folder: Path, c: dict[str, ConditionData], s: StatsSettings) -
     ]
 
 
+def write_analysis(out: Path, experiments: Mapping[int, ExperimentSpec],
+                   conditions: Mapping[int, dict[str, ConditionData]], *,
+                   settings: Settings, stats: StatsSettings, config: Configuration,
+                   backend: str, note: str = '') -> list[Path]:
+    """Each experiment's figures and metrics.csv, then claims.csv and report.md.
+
+    The one writer of the analysis: after a suite's jobs and when a published folder is
+    re-rendered from its data files.
+
+    Args:
+        out: The results folder DIR (exp<N>/ beneath it).
+        experiments: The experiments' specs, by number.
+        conditions: Each experiment's loaded conditions, in the order to report them.
+        settings: The suite's settings (trials, runs, cap, seed).
+        stats: The smoothing and test settings.
+        config: The effective configuration.
+        backend: Where the teams ran.
+        note: A line under the report's title.
+
+    Returns:
+        The files written.
+    """
+    verdicts = claims.load_verdict_settings(settings.max_iterations)
+    files: list[Path] = []
+    sections = []
+    for number, c in conditions.items():
+        figs = sorted(draw_figures(number, out, c, stats), key=lambda p: p.stem)
+        rows = transfer.experiment_metrics(number, c, verdicts.transfer, verdicts.seed)
+        if rows:
+            figs.append(figures.transfer_figure(
+                out / f'exp{number}' / 'fig_transfer.png',
+                f'Experiment {number}: transfer metrics against the control', rows))
+            path = out / f'exp{number}' / 'metrics.csv'
+            results.atomic_write_text(path, results.csv_text(
+                transfer.CSV_COLUMNS, [r.csv_row() for r in rows]))
+            files.append(path)
+        files += figs
+        checked = claims.check_experiment(number, c, stats, verdicts)
+        sections.append(report.Section(experiments[number], c, figs, checked,
+                                       report.extra_tables(number, c, stats), rows))
+    claims.finalize([c for s in sections for c in s.claims], stats.alpha)
+    claims_path = out / 'claims.csv'
+    results.atomic_write_text(claims_path, results.csv_text(claims.CSV_COLUMNS, claims.csv_rows(
+        [(s.spec.number, s.claims) for s in sections])))
+    files.append(claims_path)
+    report_path = out / 'report.md'
+    results.atomic_write_text(report_path, report.render(
+        sections, settings=settings, stats_settings=stats, config=config, backend=backend,
+        out=out, verdicts=verdicts, note=note))
+    files.append(report_path)
+    return files
+
+
 def write_outputs(options: SuiteOptions, plan: Plan) -> list[Path]:
     """Write every selected experiment's files and report.md; return the paths."""
     out = options.out
     trials = options.settings.trials
     files: list[Path] = []
-    sections = []
+    conditions = {}
     for number in options.experiments:
-        spec = plan.experiments[number]
         c, tables = write_tables(number, plan, trials, out)
         files += tables
         if number == 4:  # Fig. 11 also shows exp 3's advisers of varying skill
@@ -166,20 +221,7 @@ def write_outputs(options: SuiteOptions, plan: Plan) -> list[Path]:
                                    trials)
             skill.spec = plan.experiments[3].condition('preference_advice')
             c['skill'] = skill
-        figs = sorted(draw_figures(number, out, c, options.stats), key=lambda p: p.stem)
-        files += figs
-        checked = claims.check_experiment(number, c, options.stats)
-        sections.append(report.Section(spec, c, figs, checked,
-                                       report.extra_tables(number, c, options.stats)))
-    claims_path = out / 'claims.csv'
-    results.atomic_write_text(claims_path, results.csv_text(
-        results.CLAIMS_COLUMNS,
-        [(s.spec.number, c.key, c.figure, c.statement, c.verdict, int(c.holds), c.evidence)
-         for s in sections for c in s.claims]))
-    files.append(claims_path)
-    report_path = out / 'report.md'
-    results.atomic_write_text(report_path, report.render(
-        sections, settings=options.settings, stats_settings=options.stats,
-        config=options.configuration(), backend=options.backend, out=out))
-    files.append(report_path)
-    return files
+        conditions[number] = c
+    return files + write_analysis(out, plan.experiments, conditions, settings=options.settings,
+                                  stats=options.stats, config=options.configuration(),
+                                  backend=options.backend)

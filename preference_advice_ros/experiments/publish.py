@@ -228,49 +228,19 @@ def rerender(folder: Path) -> list[Path]:
     Raises:
         PublishError: If the folder is not a published suite.
     """
-    from preference_advice_ros.experiments import claims, figures, outputs, published, report
-    from preference_advice_ros.experiments import transfer as transfer_metrics
-    from preference_advice_ros.experiments.results import atomic_write_text, csv_text
+    from preference_advice_ros.experiments import outputs, published
 
     folder = Path(folder)
     try:
         suite = published.load(folder)
     except (OSError, ValueError, KeyError, TypeError) as error:
         raise PublishError(f'{folder} cannot be re-rendered: {error}') from None
-    verdicts = claims.load_verdict_settings(suite.settings.max_iterations)
-    written: list[Path] = []
-    sections = []
-    for number, c in suite.conditions.items():
-        spec = suite.experiments[number]
-        figs = sorted(outputs.draw_figures(number, folder, c, suite.stats), key=lambda p: p.stem)
-        rows = transfer_metrics.experiment_metrics(number, c, verdicts.transfer, verdicts.seed)
-        if rows:
-            figs.append(figures.transfer_figure(
-                folder / f'exp{number}' / 'fig_transfer.png',
-                f'Experiment {number}: transfer metrics against the control', rows))
-            path = folder / f'exp{number}' / 'metrics.csv'
-            atomic_write_text(path, csv_text(transfer_metrics.CSV_COLUMNS,
-                                             [r.csv_row() for r in rows]))
-            written.append(path)
-        written += figs
-        checked = claims.check_experiment(number, c, suite.stats, verdicts)
-        sections.append(report.Section(spec, c, figs, checked,
-                                       report.extra_tables(number, c, suite.stats), rows))
-    claims.finalize([c for s in sections for c in s.claims], suite.stats.alpha)
-    path = folder / 'claims.csv'
-    atomic_write_text(path, csv_text(claims.CSV_COLUMNS, claims.csv_rows(
-        [(s.spec.number, s.claims) for s in sections])))
-    written.append(path)
-    path = folder / 'report.md'
     note = ("Re-rendered by `preference-advice publish --rerender` from this folder's "
             'runs.csv, relevance.csv and manifest.json (the runs themselves are those the '
             'manifest describes).')
-    atomic_write_text(path, report.render(
-        sections, settings=suite.settings, stats_settings=suite.stats, config=suite.config,
-        backend=str(suite.manifest.get('backend', 'embedded')), out=folder,
-        verdicts=verdicts, note=note))
-    written.append(path)
-    return written
+    return outputs.write_analysis(
+        folder, suite.experiments, suite.conditions, settings=suite.settings, stats=suite.stats,
+        config=suite.config, backend=str(suite.manifest.get('backend', 'embedded')), note=note)
 
 
 def published_folders(results: Path) -> list[Path]:

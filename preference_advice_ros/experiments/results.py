@@ -29,8 +29,6 @@ RUNS_COLUMNS = ('condition', 'trial', 'run', 'iterations', 'effort', 'avg_reward
 RELEVANCE_COLUMNS = ('condition', 'trial', 'run', 'advisee', 'adviser', 'relevance')
 #: runs.csv of experiments 6 and 7: the communication used, per run, summed over the robots.
 COMMUNICATION_COLUMNS = (*RUNS_COLUMNS, 'advice_polls', 'advice_given')
-#: claims.csv: every claim the report checks, its verdict and the numbers behind it.
-CLAIMS_COLUMNS = ('experiment', 'claim', 'figure', 'statement', 'verdict', 'holds', 'evidence')
 TRIAL_FORMAT = 1
 CHECKSUM = 'sha256'
 

@@ -11,6 +11,7 @@ import csv
 import dataclasses
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -72,11 +73,25 @@ def test_every_file_and_figure_is_written(suite):
         assert f'## Experiment {number}' in report
         for name in names:
             assert f'(exp{number}/{name}.png)' in report
-    assert 'holds' in report and 'runs 1-' in report
-    claims = _rows(out / 'claims.csv')  # one row per claim row of the report's tables
-    assert len(claims) == sum(line.startswith(f'| {c["claim"]} |')
-                              for c in claims for line in report.splitlines()) > 20
+    assert 'runs 1-' in report
+    # One claims.csv row per claim; the report lists each test once, a claim that is the
+    # same test as another as its alias: `| 1.1 (= 5.5, 7.team.none) | ...`.
+    claims = _rows(out / 'claims.csv')
+    listed = set()
+    for line in report.splitlines():
+        row = re.match(r'\| (\S+)(?: \(= ([^)]*)\))? \|', line)
+        if row:
+            listed |= {row.group(1), *(row.group(2).split(', ') if row.group(2) else ())}
+    assert len(claims) > 20 and {c['claim'] for c in claims} <= listed
     assert {c['experiment'] for c in claims} == {'1', '2', '3', '4', '5'}
+    # Three-way verdicts, each with its effect, interval, test, p and power.
+    assert {'claim', 'aliases', 'verdict', 'verdict_holm', 'effect', 'ci_low', 'ci_high',
+            'test', 'p', 'power', 'trials', 'smallest_effect'} <= set(claims[0])
+    assert {c['verdict'] for c in claims} <= {'supported', 'contradicted', 'inconclusive'}
+    # Transfer metrics of every advised condition against its control, beside runs.csv.
+    for number in (1, 2, 3):
+        metrics = _rows(out / f'exp{number}' / 'metrics.csv')
+        assert metrics and (out / f'exp{number}' / 'fig_transfer.png').is_file()
     manifest = json.loads((out / 'manifest.json').read_text())
     assert manifest['settings']['trials'] == 2 and manifest['experiments'] == [1, 2, 3, 4, 5]
     assert manifest['seeds']['experiment_seed'] == 7
