@@ -502,9 +502,11 @@ class PreferenceAdvice(_Counters):
         self._omega_unknown = sum(not dict.__contains__(relevance, x) for x in names)
         self._window = 3 * m + 3  # numbers enough for any decision
         arrays = tables[0]
-        if len(arrays) <= _k.MAX_LOCAL_TABLES:
-            self._decide = _k.decide_with_tables
-            self._arguments = (m, *arrays, *(_k.NO_TABLE,) * (_k.MAX_LOCAL_TABLES - len(arrays)))
+        for kernel, count in ((_k.decide_with_tables, 4), (_k.decide_with_six_tables, 6)):
+            if len(arrays) <= count:
+                self._decide = kernel
+                self._arguments = (m, *arrays, *(_k.NO_TABLE,) * (count - len(arrays)))
+                break
         else:
             self._decide = _k.decide_with_table_tuple
             self._arguments = (arrays,)

@@ -228,7 +228,11 @@ class RobotAgent:
         if self in advisers:
             advisers = [x for x in advisers if x is not self]
         rng = self.rng
-        tables = self._local and self._tables(advisers)
+        tables = None
+        if self._local:  # the same advisers as at the last act, mostly: no call for that
+            key, tables = self._tables_of
+            if not tables or tuple(advisers) != key:
+                tables = self._tables(advisers)
         if self._plain or tables:
             if self._plain:  # NoAdvice.decide would return p_o(s) as it is
                 action = own_action(self._arrays, self._policy_floats, state, rng.random(),

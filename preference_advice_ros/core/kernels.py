@@ -738,22 +738,32 @@ def preference_advice(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tables: 
 
 
 # numba unboxes an array argument in ~10 ns but a tuple of arrays in ~50 ns per array and
-# more, so `decide_with_tables` takes the tables as arguments, up to this many (the rest
-# `NO_TABLE`).
-MAX_LOCAL_TABLES = 6
+# more, and every argument costs ~35 ns to dispatch: so the tables are arguments, four (a
+# team of four) or six of them (the unused ones `NO_TABLE`), or a tuple beyond.
 NO_TABLE = np.zeros(T_HEADER, dtype=np.uint32)
 
 
 @borrowing
 def decide_with_tables(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, state: int,
                        r_start: int, m: int, t0: np.ndarray, t1: np.ndarray, t2: np.ndarray,
-                       t3: np.ndarray, t4: np.ndarray, t5: np.ndarray) -> int:
-    """`preference_advice` for an advisee and m <= 5 advisers that all have tables (one call).
+                       t3: np.ndarray) -> int:
+    """`preference_advice` for an advisee and m <= 3 advisers that all have tables (one call).
 
     t0: the advisee's `learner_tables`; t1 ... tm: the advisers' (the others `NO_TABLE`).
     The numbers from rbuf[r_start] on must cover the decision (3 m + 3 do). Returns the
     `outcome`.
     """
+    preference_advice(fw, iw, rbuf, (t0, t1, t2, t3), m, state, True, r_start,
+                      rbuf.shape[0], m + 1, True)
+    return outcome(iw)
+
+
+@borrowing
+def decide_with_six_tables(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, state: int,
+                           r_start: int, m: int, t0: np.ndarray, t1: np.ndarray,
+                           t2: np.ndarray, t3: np.ndarray, t4: np.ndarray,
+                           t5: np.ndarray) -> int:
+    """`decide_with_tables` for m <= 5 advisers (t1 ... t5)."""
     preference_advice(fw, iw, rbuf, (t0, t1, t2, t3, t4, t5), m, state, True, r_start,
                       rbuf.shape[0], m + 1, True)
     return outcome(iw)
