@@ -1,10 +1,13 @@
-"""Count the tests that ran in a JUnit report: all of them, and those marked `ros`.
+"""Count the tests that ran in a JUnit report: all, those marked `ros`, and those marked `live`.
 
-    python .ci/junit_counts.py build/ci/junit.xml           # prints: <ran> <ros_ran>
+`live` tests start the project's nodes.
+
+    python .ci/junit_counts.py build/ci/junit.xml           # <ran> <ros_ran> <live_ran>
     python .ci/junit_counts.py --times build/ci/junit.xml   # seconds per test folder
 
-A test ran when it has no <skipped> element; test/conftest.py records the `ros` mark as the
-testcase property marker=ros. .ci/run fails when either count is 0. `--times` sums each
+A test ran when it has no <skipped> element; test/conftest.py records the `ros` and `live`
+marks as the testcase properties marker=ros and marker=live. .ci/run fails when a count is
+0, or when fewer `live` tests ran than were collected. `--times` sums each
 test's time (set-up, call and tear-down, as pytest reports it) by its folder under test/ (the
 files directly in test/ are `top`), so a speed pass can compare the suite folder by folder.
 With pytest-xdist the sums are worker-seconds: their total exceeds the wall time.
@@ -16,16 +19,17 @@ import sys
 import xml.etree.ElementTree as ET
 
 
-def counts(path: str) -> tuple[int, int]:
-    """(tests that ran, ROS tests that ran) in the JUnit report at `path`."""
-    ran = ros = 0
+def counts(path: str) -> tuple[int, int, int]:
+    """(tests that ran, ROS tests that ran, live tests that ran) in the JUnit report."""
+    ran = ros = live = 0
     for case in ET.parse(path).getroot().iter('testcase'):
         if case.find('skipped') is not None:
             continue
+        marks = {p.get('value') for p in case.iter('property') if p.get('name') == 'marker'}
         ran += 1
-        ros += any(p.get('name') == 'marker' and p.get('value') == 'ros'
-                   for p in case.iter('property'))
-    return ran, ros
+        ros += 'ros' in marks
+        live += 'live' in marks
+    return ran, ros, live
 
 
 def folder_seconds(path: str) -> dict[str, float]:

@@ -10,9 +10,16 @@
 - `wait_until` waits for any condition with a timeout (never sleep and hope).
 
 Tests that use the ROS fixtures or live in test/ros are marked `ros` automatically. With
-PREFERENCE_ADVICE_STRICT_ROS=1 (set by .ci/run) any skip fails, a test's or a whole module's
-or folder's at collection (importorskip at module level): CI must run everything
+PREFERENCE_ADVICE_STRICT_ROS=1 (set by .ci/run) any skip or xfail fails, a test's or a whole
+module's or folder's at collection (importorskip at module level): CI must run everything
 (test/test_strict_ci.py runs pytest on small modules to show it).
+
+Tests that start the project's nodes are marked `live` (by hand, or through `start_robot`).
+Every node appends the test that started it to a witness file (nodes/running.py), so in
+strict mode the marks are checked against what ran: a test that started a node must be
+marked, and a module whose tests are marked must have started one. The number of `live`
+tests collected, before any -k or -m deselection, goes to $PREFERENCE_ADVICE_LIVE_COLLECTED
+when set: .ci/run requires that many to have run.
 """
 
 from __future__ import annotations
@@ -20,6 +27,7 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
@@ -38,6 +46,13 @@ ROS_DIR = Path(__file__).resolve().parent / 'ros'
 STRICT_ENV = 'PREFERENCE_ADVICE_STRICT_ROS'
 STRICT_ROS = os.environ.get(STRICT_ENV, '') not in ('', '0')
 NO_WARMUP_ENV = 'PREFERENCE_ADVICE_TEST_NO_WARMUP'
+#: nodes/running.py WITNESS_ENV: the file every node started in a test appends its test to.
+WITNESS_ENV = 'PREFERENCE_ADVICE_NODE_WITNESS'
+LIVE_COLLECTED_ENV = 'PREFERENCE_ADVICE_LIVE_COLLECTED'
+#: Fixtures that start one of the project's nodes: their tests are `live` without a mark.
+LIVE_FIXTURES = frozenset({'start_robot'})
+_LIVE_RAN: set[str] = set()  # node ids of `live` tests that ran (controller side)
+_OWN_WITNESS: list[str] = []  # the witness file this process made
 
 
 # No wall-clock deadline on property tests: the first example of a test pays numba's loading
@@ -71,14 +86,24 @@ def pytest_configure(config: pytest.Config) -> None:
     """Reserve the session's domain, for anything started outside a test function."""
     domain = _SESSION_DOMAIN.enter_context(domain_coordinator.domain_id(selector=_SELECTOR))
     os.environ['ROS_DOMAIN_ID'] = str(domain)
+    if not os.environ.get('PYTEST_XDIST_WORKER'):
+        # One witness file for the session; xdist's workers and every process they start
+        # inherit the variable.
+        fd, witness = tempfile.mkstemp(prefix='preference-advice-witness-', suffix='.log')
+        os.close(fd)
+        os.environ[WITNESS_ENV] = witness
+        _OWN_WITNESS.append(witness)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     os.environ.pop('ROS_LOCALHOST_ONLY', None)
     os.environ.pop('ROS_STATIC_PEERS', None)
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:
-    """Release the session's domain."""
+    """Release the session's domain; remove the session's witness file."""
     _SESSION_DOMAIN.close()
+    for path in _OWN_WITNESS:
+        with contextlib.suppress(OSError):
+            os.unlink(path)
 
 
 @pytest.fixture(autouse=True, scope='session')
@@ -174,17 +199,72 @@ def spawn_python(ros_env: dict[str, str]) -> Iterator[Callable[..., PythonProces
         process.stop()
 
 
+@pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Mark every test that uses the ROS fixtures or lives in test/ros as `ros`.
+    """Mark every test that uses the ROS fixtures or lives in test/ros as `ros`, and the
+    tests that start nodes as `live`; count the `live` ones.
 
-    The mark is also a JUnit property (marker=ros), so that .ci/run can count the ROS tests
-    that ran.
+    The marks are also JUnit properties (marker=ros, marker=live), so that .ci/run can count
+    the tests that ran. First of the hooks: the count is taken before -k or -m deselects.
     """
+    live = 0
     for item in items:
-        if (ROS_FIXTURES.intersection(getattr(item, 'fixturenames', ()))
-                or ROS_DIR in Path(item.path).parents):
+        fixtures = getattr(item, 'fixturenames', ())
+        if ROS_FIXTURES.intersection(fixtures) or ROS_DIR in Path(item.path).parents:
             item.add_marker(pytest.mark.ros)
             item.user_properties.append(('marker', 'ros'))
+        if LIVE_FIXTURES.intersection(fixtures) and item.get_closest_marker('live') is None:
+            item.add_marker(pytest.mark.live)
+        if item.get_closest_marker('live') is not None:
+            item.user_properties.append(('marker', 'live'))
+            live += 1
+    target = os.environ.get(LIVE_COLLECTED_ENV)
+    if target:  # every xdist worker collects the same items: the same number
+        Path(target).write_text(f'{live}\n', encoding='utf-8')
+
+
+def pytest_runtest_logreport(report: pytest.TestReport) -> None:
+    """Remember the `live` tests that ran (under xdist, on the controller too)."""
+    if report.when == 'call' and not report.skipped and 'live' in report.keywords:
+        _LIVE_RAN.add(report.nodeid)
+
+
+def _witnessed() -> dict[str, set[str]]:
+    """Test node id -> names of the nodes it started, from the witness file."""
+    started: dict[str, set[str]] = {}
+    path = os.environ.get(WITNESS_ENV)
+    if path and Path(path).is_file():
+        for line in Path(path).read_text(encoding='utf-8').splitlines():
+            test, _, node = line.partition('\t')
+            test = test.rsplit(' (', 1)[0]  # 'path::name (call)' -> 'path::name'
+            if test:
+                started.setdefault(test, set()).add(node)
+    return started
+
+
+def live_mark_errors(live_ran: set[str], started: dict[str, set[str]]) -> list[str]:
+    """Where the `live` marks and the nodes that were started disagree."""
+    errors = [f'{test} started {", ".join(sorted(nodes))} but is not marked live'
+              for test, nodes in sorted(started.items()) if test not in live_ran]
+    started_in = {test.split('::', 1)[0] for test in started}
+    errors += [f'{module}: its tests are marked live but none started a node'
+               for module in sorted({test.split('::', 1)[0] for test in live_ran})
+               if module not in started_in]
+    return errors
+
+
+def pytest_sessionfinish(session: pytest.Session) -> None:
+    """In strict mode, on the controller: the `live` marks must match the nodes started."""
+    if (not STRICT_ROS or os.environ.get('PYTEST_XDIST_WORKER') or not _LIVE_RAN
+            or session.config.option.collectonly):
+        return
+    errors = live_mark_errors(_LIVE_RAN, _witnessed())
+    if errors:
+        reporter = session.config.pluginmanager.get_plugin('terminalreporter')
+        for error in errors:
+            if reporter is not None:
+                reporter.write_line(f'live marks: {error}', red=True)
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
 
 
 def _reason(longrepr: object) -> str:
@@ -209,9 +289,16 @@ def pytest_make_collect_report(collector: pytest.Collector):
 
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo[None]):
-    """In strict mode (CI), turn a skipped test into a failure (xfail stays xfail)."""
+    """In strict mode (CI), turn a skipped, xfailed or xpassed test into a failure."""
     outcome = yield
     report = outcome.get_result()
-    if STRICT_ROS and report.skipped and not hasattr(report, 'wasxfail'):
+    if not STRICT_ROS:
+        return
+    if hasattr(report, 'wasxfail'):  # xfail (reported as skipped) or xpass (as passed)
+        reason = report.wasxfail or 'marked xfail'
+        report.outcome = 'failed'
+        report.longrepr = f'test xfailed or xpassed with {STRICT_ENV}=1: {reason}'
+        del report.wasxfail
+    elif report.skipped:
         report.outcome = 'failed'
         report.longrepr = f'test skipped with {STRICT_ENV}=1: {_reason(report.longrepr)}'

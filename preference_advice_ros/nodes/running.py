@@ -368,6 +368,7 @@ class NodeMain:
 
         self.name = name
         self.args = args
+        witness(name)
         self.exit_at_end = this_node() == name if exit_at_end is None else exit_at_end
         self.interrupts = Interrupts()
         self.code = 0
@@ -460,6 +461,25 @@ class NodeMain:
                 self.code = 1
             _exit_now(self.code)
         return handled
+
+
+#: A file every node appends a line to as its main begins: `<PYTEST_CURRENT_TEST>\t<name>`.
+#: The test suite sets it, to check that the tests it counts as starting nodes really do.
+WITNESS_ENV = 'PREFERENCE_ADVICE_NODE_WITNESS'
+
+
+def witness(name: str) -> None:
+    """Append this node's start to the witness file, if the environment names one."""
+    path = os.environ.get(WITNESS_ENV)
+    if not path:
+        return
+    line = f'{os.environ.get("PYTEST_CURRENT_TEST", "")}\t{name}\n'.encode()
+    with contextlib.suppress(OSError):  # one short O_APPEND write: whole lines, any writers
+        fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            os.write(fd, line)
+        finally:
+            os.close(fd)
 
 
 def _exit_now(code: int) -> None:

@@ -10,9 +10,12 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
+import pytest
+
 from preference_advice_ros.bench import run_bench
 
 
+@pytest.mark.live
 def test_bench_ros_measures_its_floor_in_the_same_run():
     leftovers = set(Path(tempfile.gettempdir()).glob('pa-bench-ck*'))
     values = {k: float(v) for k, v in run_bench(

@@ -64,6 +64,7 @@ def _run(out: Path, backend_name: str, wanted: Sequence[tuple[int, str]]) -> dic
     return {(exp, name): the_plan.trial_jobs[(exp, name, 0)] for exp, name in wanted}
 
 
+@pytest.mark.live
 def test_standalone_exp6_and_exp7_conditions_equal_the_embedded_run(ros_env, tmp_path,
                                                                    monkeypatch):
     monkeypatch.setenv('PREFERENCE_ADVICE_ROS_QUIET', '1')
@@ -78,6 +79,7 @@ def test_standalone_exp6_and_exp7_conditions_equal_the_embedded_run(ros_env, tmp
     assert 'expert_S-NR_3' in liar
 
 
+@pytest.mark.live
 def test_an_attached_team_runs_a_liar_and_a_budgeted_condition_as_embedded(
         spawn_python, graph, tmp_path):  # noqa: ANN001
     """One running team, configured per trial (corruption, mechanism, budget), as the
@@ -143,6 +145,7 @@ def test_a_robot_takes_a_trials_corruption_and_budget_and_says_its_visits(start_
     assert visited.visits >= 1 and unvisited.visits == 0  # n_m(s), for AdHoc's P_give
 
 
+@pytest.mark.live
 def test_the_coordinator_takes_experiments_6_and_7_and_refuses_8(spawn_python, tmp_path):  # noqa: ANN001
     common = {'quick': True, 'out': str(tmp_path / 'out'), 'start_timeout': 0.5,
               'prefix': '/nobody_here'}

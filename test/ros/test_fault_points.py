@@ -85,6 +85,7 @@ def _fired(team, fault: str, timeout: float = 30.0) -> None:  # noqa: ANN001
     team.wait_for_line(rf'fault injected: {fault} ', timeout)
 
 
+@pytest.mark.live
 def test_robot_killed_between_its_last_act_and_end_run(spawn_python, graph, tmp_path,
                                                        caplog, embedded):
     fault = f'robot_2:before_end_run:trial={TRIAL}:run={FAULT_RUN}'
@@ -96,6 +97,7 @@ def test_robot_killed_between_its_last_act_and_end_run(spawn_python, graph, tmp_
     assert rows == embedded
 
 
+@pytest.mark.live
 def test_robot_killed_mid_act(spawn_python, graph, tmp_path, caplog, embedded):
     fault = f'robot_1:mid_act:trial={TRIAL}:run={FAULT_RUN}:iteration=30'
     rows, team, warnings = _run_with_faults(fault, spawn_python, graph, tmp_path, caplog)
@@ -106,6 +108,7 @@ def test_robot_killed_mid_act(spawn_python, graph, tmp_path, caplog, embedded):
     assert rows == embedded
 
 
+@pytest.mark.live
 def test_robot_killed_after_writing_its_checkpoint(spawn_python, graph, tmp_path, caplog,
                                                    embedded):
     fault = f'robot_0:after_checkpoint:trial={TRIAL}:run={FAULT_RUN}'
@@ -115,6 +118,7 @@ def test_robot_killed_after_writing_its_checkpoint(spawn_python, graph, tmp_path
     assert rows == embedded
 
 
+@pytest.mark.live
 def test_robot_killed_again_while_the_run_is_replayed(spawn_python, graph, tmp_path,
                                                       caplog, embedded):
     # The first robot_2 dies before end_run; its successor dies at iteration 20 of the
@@ -130,6 +134,7 @@ def test_robot_killed_again_while_the_run_is_replayed(spawn_python, graph, tmp_p
     assert rows == embedded
 
 
+@pytest.mark.live
 def test_robot_dying_between_phases_leaves_teammates_without_advice(
         spawn_python, graph, tmp_path, caplog, embedded):
     # robot_2 answers its act phase of iteration 30, not its teammates' advice requests in
@@ -143,6 +148,7 @@ def test_robot_dying_between_phases_leaves_teammates_without_advice(
     assert rows == embedded
 
 
+@pytest.mark.live
 def test_world_killed_mid_step(spawn_python, graph, tmp_path, caplog, embedded):
     fault = f'world:mid_step:run={FAULT_RUN}:iteration=40'
     rows, team, warnings = _run_with_faults(fault, spawn_python, graph, tmp_path, caplog)

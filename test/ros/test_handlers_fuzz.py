@@ -1,12 +1,15 @@
 """Fuzz the robot node's request handling (hypothesis): no crash, no wrong answer accepted.
 
 The handler functions are tested directly with thousands of inputs; a smaller live fuzz
-sends requests through the service of a running robot process.
+sends requests through the service of a running robot process. Each test counts what its
+examples did and requires both outcomes, accepted and refused, many times over: a handler
+that refused everything (or accepted everything) would fail it.
 """
 
 from __future__ import annotations
 
 import math
+from collections import Counter
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -51,19 +54,26 @@ def _valid_vector(values: list[float]) -> bool:
         math.isfinite(v) and LOW - 1e-9 <= v <= HIGH + 1e-9 for v in values))
 
 
-@settings(max_examples=3000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(requester=names, state=states, prefs=vectors)
-def test_advice_requests_are_answered_correctly_or_refused(agent, requester, state, prefs):
-    reply = answer_advice_request(
-        own_name='robot_0', team=TEAM, n_states=N_STATES, n_actions=N_ACTIONS,
-        requester=requester, state=state, advisee_preferences=prefs, advise=agent.advise)
-    valid = (requester in TEAM and requester != 'robot_0' and 0 <= state < N_STATES
-             and _valid_vector(prefs))
-    assert reply.success == valid
-    if valid:
-        assert reply.error == '' and reply.advice == agent.advise(state)
-    else:
-        assert reply.error and reply.advice is None
+def test_advice_requests_are_answered_correctly_or_refused(agent):
+    seen: Counter[str] = Counter()
+
+    @settings(max_examples=3000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(requester=names, state=states, prefs=vectors)
+    def check(requester, state, prefs):
+        reply = answer_advice_request(
+            own_name='robot_0', team=TEAM, n_states=N_STATES, n_actions=N_ACTIONS,
+            requester=requester, state=state, advisee_preferences=prefs, advise=agent.advise)
+        valid = (requester in TEAM and requester != 'robot_0' and 0 <= state < N_STATES
+                 and _valid_vector(prefs))
+        assert reply.success == valid
+        if valid:
+            assert reply.error == '' and reply.advice == agent.advise(state)
+        else:
+            assert reply.error and reply.advice is None
+        seen['answered' if valid else 'refused'] += 1
+
+    check()
+    assert seen['answered'] >= 100 and seen['refused'] >= 100, seen
 
 
 answers = st.fixed_dictionaries({
@@ -79,42 +89,57 @@ answers = st.fixed_dictionaries({
 })
 
 
-@settings(max_examples=3000, deadline=None)
-@given(answer=answers)
-def test_no_malformed_advice_is_accepted(answer):
-    advice, error = check_advice_reply(expected_adviser='robot_1', n_actions=N_ACTIONS,
-                                       **answer)
-    if advice is None:
-        assert error
-        return
-    assert answer['adviser'] == 'robot_1' and error == ''
-    check_advice(advice, N_ACTIONS, 'robot_1')  # the core's own check: raises if malformed
-    assert len(advice.preferences) == N_ACTIONS
-    assert all(math.isfinite(k) and LOW - 1e-9 <= k <= HIGH + 1e-9 for k in advice.preferences)
-    assert 0.0 - 1e-9 <= advice.confidence <= 1.0 + 1e-9
-    assert math.isclose(math.fsum(advice.probabilities), 1.0, abs_tol=1e-5)
-    assert math.isfinite(advice.q_sum)
+def test_no_malformed_advice_is_accepted():
+    seen: Counter[str] = Counter()
+
+    @settings(max_examples=3000, deadline=None)
+    @given(answer=answers)
+    def check(answer):
+        advice, error = check_advice_reply(expected_adviser='robot_1', n_actions=N_ACTIONS,
+                                           **answer)
+        seen['refused' if advice is None else 'accepted'] += 1
+        if advice is None:
+            assert error
+        else:
+            assert answer['adviser'] == 'robot_1' and error == ''
+            check_advice(advice, N_ACTIONS, 'robot_1')  # the core's own check: raises if bad
+            assert len(advice.preferences) == N_ACTIONS
+            assert all(math.isfinite(k) and LOW - 1e-9 <= k <= HIGH + 1e-9
+                       for k in advice.preferences)
+            assert 0.0 - 1e-9 <= advice.confidence <= 1.0 + 1e-9
+            assert math.isclose(math.fsum(advice.probabilities), 1.0, abs_tol=1e-5)
+            assert math.isfinite(advice.q_sum)
+
+    check()
+    assert seen['accepted'] >= 50 and seen['refused'] >= 50, seen
 
 
-@settings(max_examples=150, deadline=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
-@given(requester=names, state=states, prefs=vectors)
-def test_live_fuzz_through_the_service(live_robot, requester, state, prefs):
+@pytest.mark.live
+def test_live_fuzz_through_the_service(live_robot):
     from preference_advice_interfaces.srv import RequestAdvice
 
     graph, process = live_robot
-    response = graph.call(RequestAdvice, '/robot_0/request_advice', RequestAdvice.Request(
-        requester=requester, state=state, advisee_preferences=prefs), 2.0, check=False,
-        attempts=3)
-    valid = (requester in TEAM and requester != 'robot_0' and 0 <= state < N_STATES
-             and _valid_vector(prefs))
-    assert response.success == valid, response.error
-    if valid:
-        assert len(response.preferences) == N_ACTIONS and response.adviser == 'robot_0'
-        assert response.known is False  # a fresh robot knows no state
-    else:
-        assert response.error
-    assert process.popen.poll() is None
+    seen: Counter[str] = Counter()
+
+    @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(requester=names, state=states, prefs=vectors)
+    def check(requester, state, prefs):
+        response = graph.call(RequestAdvice, '/robot_0/request_advice', RequestAdvice.Request(
+            requester=requester, state=state, advisee_preferences=prefs), 2.0, check=False,
+            attempts=3)
+        valid = (requester in TEAM and requester != 'robot_0' and 0 <= state < N_STATES
+                 and _valid_vector(prefs))
+        assert response.success == valid, response.error
+        if valid:
+            assert len(response.preferences) == N_ACTIONS and response.adviser == 'robot_0'
+            assert response.known is False  # a fresh robot knows no state
+        else:
+            assert response.error
+        assert process.popen.poll() is None
+        seen['answered' if valid else 'refused'] += 1
+
+    check()
+    assert seen['answered'] >= 5 and seen['refused'] >= 5, seen
 
 
 @pytest.fixture

@@ -43,6 +43,7 @@ def _request(state: int, own: list[float], requester: str = 'robot_0') -> Reques
     return RequestAdvice.Request(requester=requester, state=state, advisee_preferences=own)
 
 
+@pytest.mark.live
 def test_a_person_answers_with_keys_passes_and_lets_requests_time_out(graph, ros_env):
     person = _person(ros_env)
     pool = ThreadPoolExecutor(1)
@@ -179,6 +180,7 @@ def test_a_robot_polls_the_person_inside_choose_action_and_keeps_relevance(
         person.stop()
 
 
+@pytest.mark.live
 def test_the_teacher_answers_any_robot_at_once(graph, spawn_python):
     teacher = spawn_python('-m', 'preference_advice_ros.cli', 'human', '--teacher')
     teacher.wait_for_line(r'teacher ready: mode teacher, advising any robot', 60)

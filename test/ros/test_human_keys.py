@@ -142,6 +142,7 @@ def _person(ros_env: dict[str, str]) -> Terminal:
                      'robot_0', '--timeout', str(ANSWER_S)], ros_env)
 
 
+@pytest.mark.live
 def test_a_person_answers_with_the_arrows_in_every_mode(graph, ros_env):
     person = _person(ros_env)
     pool = ThreadPoolExecutor(1)
@@ -179,6 +180,7 @@ def test_a_person_answers_with_the_arrows_in_every_mode(graph, ros_env):
     assert 'human: 4 answered, 1 unanswered' in person.text
 
 
+@pytest.mark.live
 def test_ctrl_c_stops_the_person_after_kilobytes_typed_between_questions(graph, ros_env):
     person = _person(ros_env)
     pool = ThreadPoolExecutor(1)

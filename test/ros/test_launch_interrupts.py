@@ -26,7 +26,7 @@ from ros_user import (
     user_env,
 )
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.live, pytest.mark.ros, pytest.mark.slow]
 
 # More work than can finish before the interrupt (50 runs of up to 300 iterations), with the
 # first run over soon.

@@ -45,7 +45,7 @@ from launch.launch_description_sources import PythonLaunchDescriptionSource  # n
 
 from launch import LaunchDescription  # noqa: E402
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.live, pytest.mark.ros, pytest.mark.slow]
 
 EXPERIMENT, TRIALS, RUNS, CAP, SEED = 1, 1, 2, 150, 11
 ROBOTS = ['S-NR'] * 4

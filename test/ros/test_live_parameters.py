@@ -6,6 +6,7 @@ publish_every. Everything else is refused at set time with the reason "read-only
 
 from __future__ import annotations
 
+import pytest
 from preference_advice_interfaces.msg import ArenaState, PreferenceVector
 from preference_advice_interfaces.srv import (
     BeginRun,
@@ -56,6 +57,7 @@ def test_robot_adviser_wait_and_publish_apply_at_once(start_robot, graph, wait_u
     assert not refused.successful and 'read-only' in refused.reason
 
 
+@pytest.mark.live
 def test_world_publish_every_applies_at_once(spawn_python, graph, wait_until):
     world = spawn_python('-m', WORLD, *ros_args(None, {'robot_types': ['S-NR']}))
     world.wait_for_line('world ready', 60)

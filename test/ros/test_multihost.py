@@ -22,7 +22,7 @@ from pathlib import Path
 import pytest
 from ros_user import Shell, embedded_runs, no_tracebacks
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.live, pytest.mark.ros, pytest.mark.slow]
 
 EXPERIMENT, TRIALS, RUNS, CAP, SEED = 2, 1, 2, 150, 31
 ROBOT_TYPES = ['S-NR', 'F-NR', 'S-R', 'F-R']  # experiment 2's team, in robot order

@@ -68,6 +68,7 @@ def _start(spawn_python, stuck: bool):  # noqa: ANN001, ANN202
     return process
 
 
+@pytest.mark.live
 def test_ctrl_c_shuts_every_executor_down_before_the_nodes_go(spawn_python):
     process = _start(spawn_python, stuck=False)
     process.popen.send_signal(signal.SIGINT)
@@ -79,6 +80,7 @@ def test_ctrl_c_shuts_every_executor_down_before_the_nodes_go(spawn_python):
     assert 'did not stop in time' not in process.output
 
 
+@pytest.mark.live
 def test_a_thread_that_outlives_the_clean_up_ends_the_process_at_once(spawn_python):
     process = _start(spawn_python, stuck=True)
     process.popen.send_signal(signal.SIGINT)
@@ -89,6 +91,7 @@ def test_a_thread_that_outlives_the_clean_up_ends_the_process_at_once(spawn_pyth
     assert 'Fatal Python error' not in process.output
 
 
+@pytest.mark.live
 @pytest.mark.parametrize('start', ['console script', 'python -m'])
 def test_ctrl_c_while_a_node_is_still_importing_ends_it_quietly(spawn_python, tmp_path, start):
     """`ros2 launch` (console scripts) or the team launcher (`python -m`) stops a team whose
@@ -150,6 +153,7 @@ STRANGER = textwrap.dedent("""
 """)
 
 
+@pytest.mark.live
 def test_a_node_process_ends_after_its_clean_up_without_finalising_under_other_threads(
         spawn_python):
     process = spawn_python('-c', STRANGER, env={'EXIT_AT_END': '1'})
@@ -160,6 +164,7 @@ def test_a_node_process_ends_after_its_clean_up_without_finalising_under_other_t
     assert 'terminate called' not in process.output and 'Fatal' not in process.output
 
 
+@pytest.mark.live
 def test_a_node_process_that_fails_still_prints_the_traceback_and_exits_1(spawn_python):
     process = spawn_python('-c', STRANGER, env={'EXIT_AT_END': '1', 'FAIL': '1'})
     assert process.wait(timeout=60) == 1, process.output

@@ -21,6 +21,7 @@ CASES = {
 }
 
 
+@pytest.mark.live
 def test_a_world_node_refuses_a_params_file_that_sets_nothing(spawn_python, tmp_path):
     for name, (text, reason) in CASES.items():
         path = tmp_path / name

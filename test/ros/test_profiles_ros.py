@@ -37,6 +37,7 @@ def test_the_advice_answer_carries_q_values_and_refuses_bad_ones() -> None:
         assert checked is None and 'q_values' in error
 
 
+@pytest.mark.live
 def test_world_node_refuses_a_bad_arena_parameter_with_exit_2(spawn_python) -> None:  # noqa: ANN001
     world = spawn_python('-m', 'preference_advice_ros.nodes.world_node',
                          *ros_args(None, {'arena.item_diameter': 3.0}))
@@ -44,6 +45,7 @@ def test_world_node_refuses_a_bad_arena_parameter_with_exit_2(spawn_python) -> N
     assert 'arena' in world.output and 'item_diameter' in world.output
 
 
+@pytest.mark.live
 def test_team_under_the_rcisl_profile_equals_the_embedded_run(spawn_python, tmp_path) -> None:  # noqa: ANN001
     config = load_configuration('rcisl', SETS)
     settings = load_settings().replace(seed=SEED, trials=TRIALS, max_iterations=CAP,
@@ -70,6 +72,7 @@ def test_team_under_the_rcisl_profile_equals_the_embedded_run(spawn_python, tmp_
     assert (paper / 'exp1' / 'runs.csv').read_bytes() != (ros / 'exp1' / 'runs.csv').read_bytes()
 
 
+@pytest.mark.live
 def test_a_bad_profile_on_the_coordinator_is_refused(spawn_python) -> None:  # noqa: ANN001
     pytest.importorskip('rclpy')
     node = spawn_python('-m', 'preference_advice_ros.nodes.coordinator_node',

@@ -138,6 +138,7 @@ def _yaml(tmp_path, body: str):  # noqa: ANN001, ANN202
     ('/**:\n  ros__parameters:\n    mechanism: magic\n', 'mechanism', 'is not one of'),
     ('/**:\n  ros__parameters:\n    team_size: many\n', 'team_size', 'type'),
 ])
+@pytest.mark.live
 def test_yaml_with_a_bad_parameter_stops_the_node_naming_it(spawn_python, tmp_path, body,
                                                             name, detail):
     from preference_advice_ros.ros_backend.processes import ros_args
@@ -153,6 +154,7 @@ def test_yaml_with_a_bad_parameter_stops_the_node_naming_it(spawn_python, tmp_pa
     assert 'Traceback' not in process.output
 
 
+@pytest.mark.live
 def test_robot_id_must_match_the_namespace(spawn_python):
     from preference_advice_ros.ros_backend.processes import ros_args
 
@@ -162,6 +164,7 @@ def test_robot_id_must_match_the_namespace(spawn_python):
     assert "parameter 'robot_id'" in process.output and '/robot_1' in process.output
 
 
+@pytest.mark.live
 def test_demo_prints_advice_from_the_other_process(spawn_python):
     process = spawn_python('-c', 'import sys; from preference_advice_ros.tools.demo import main; '
                                  'sys.exit(main(["--iterations", "300", "--states", "3", '

@@ -30,7 +30,7 @@ from ros_user import (
     user_env,
 )
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.live, pytest.mark.ros, pytest.mark.slow]
 
 README = Readme()
 CONFIG = README.one('CONFIG=')

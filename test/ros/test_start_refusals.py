@@ -5,11 +5,13 @@
 
 from __future__ import annotations
 
+import pytest
 from ros_user import no_tracebacks
 
 BAD_YAML = '/**/world_node:\n  ros__parameters:\n    max_iterations: [1, 2\n'
 
 
+@pytest.mark.live
 def test_team_launcher_with_a_malformed_params_file(spawn_python, tmp_path):
     bad = tmp_path / 'bad.yaml'
     bad.write_text(BAD_YAML)
@@ -21,6 +23,7 @@ def test_team_launcher_with_a_malformed_params_file(spawn_python, tmp_path):
     assert no_tracebacks(team.output) == [], team.output
 
 
+@pytest.mark.live
 def test_nodes_refuse_bad_ros_arguments_in_one_line(spawn_python, tmp_path):
     bad = tmp_path / 'bad.yaml'
     bad.write_text(BAD_YAML)

@@ -50,6 +50,7 @@ def _trial_files(out: Path) -> dict[Path, tuple[int, bytes]]:
     return {p: (p.stat().st_mtime_ns, p.read_bytes()) for p in out.glob('trials/*/*.json')}
 
 
+@pytest.mark.live
 def test_ctrl_c_keeps_completed_trials_and_the_rerun_equals_the_embedded_backend(
         spawn_python, graph, tmp_path, embedded, wait_until):
     """The README's launcher promises on one team: Ctrl-C (twice) stops every node with 130
@@ -98,6 +99,7 @@ def test_ctrl_c_keeps_completed_trials_and_the_rerun_equals_the_embedded_backend
         team.output
 
 
+@pytest.mark.live
 def test_sigterm_stops_the_launcher_and_every_node(spawn_python, tmp_path, wait_until):
     team = spawn_python('-m', 'preference_advice_ros.ros_backend.team', '--checkpoint-dir',
                         str(tmp_path / 'ck'))
@@ -111,6 +113,7 @@ def test_sigterm_stops_the_launcher_and_every_node(spawn_python, tmp_path, wait_
     wait_until(lambda: all(_gone(p) for p in pids), 10, 'every node process to exit')
 
 
+@pytest.mark.live
 def test_standalone_ros_backend_with_frozen_experts_equals_embedded(ros_env, tmp_path,
                                                                       monkeypatch):
     """`experiments --backend ros` alone: every trial starts its own world, robot and expert

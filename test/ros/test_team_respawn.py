@@ -6,6 +6,8 @@ from __future__ import annotations
 import os
 import signal
 
+import pytest
+
 
 def _pid(team, name: str, nth: int, wait_until) -> int:  # noqa: ANN001
     """The pid of the nth start (1-based) of `name`, once the launcher has printed it."""
@@ -16,6 +18,7 @@ def _pid(team, name: str, nth: int, wait_until) -> int:  # noqa: ANN001
     return int(starts()[nth - 1].rsplit(' ', 1)[1])
 
 
+@pytest.mark.live
 def test_respawn_cap_stops_the_team(spawn_python, tmp_path, wait_until) -> None:  # noqa: ANN001
     team = spawn_python('-m', 'preference_advice_ros.ros_backend.team', '--checkpoint-dir',
                         str(tmp_path / 'ck'), '--respawn-max', '1', '--respawn-delay', '0.5')
@@ -28,6 +31,7 @@ def test_respawn_cap_stops_the_team(spawn_python, tmp_path, wait_until) -> None:
            'stopping the team' in team.output
 
 
+@pytest.mark.live
 def test_crash_loop_is_reported_once_and_stops_the_team(spawn_python, tmp_path,  # noqa: ANN001
                                                         wait_until) -> None:
     team = spawn_python('-m', 'preference_advice_ros.ros_backend.team', '--checkpoint-dir',

@@ -22,7 +22,7 @@ from ros_user import (
     user_env,
 )
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.live, pytest.mark.ros, pytest.mark.slow]
 
 EXPERIMENT, TRIALS, RUNS, CAP, SEED = 1, 1, 3, 200, 23
 

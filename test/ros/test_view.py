@@ -65,6 +65,7 @@ def _has_colour(path, colour: str) -> bool:  # noqa: ANN001
     return bool(np.any(np.abs(rgb - target).sum(axis=1) < 30))
 
 
+@pytest.mark.live
 def test_view_records_a_team_started_by_the_launcher_with_the_teacher(spawn_python, tmp_path):
     """The launcher's team, every robot also advised by the teacher (extra_advisers)."""
     gif, pngs, out = tmp_path / 'team.gif', tmp_path / 'frames', tmp_path / 'out'
@@ -104,6 +105,7 @@ def test_view_records_a_team_started_by_the_launcher_with_the_teacher(spawn_pyth
     assert any(float(r[-1]) != 0.0 for r in teacher_rows)
 
 
+@pytest.mark.live
 def test_view_records_a_world_started_node_by_node(spawn_python, graph, tmp_path, wait_until):
     from preference_advice_interfaces.srv import ResetWorld, StepWorld
 
@@ -129,6 +131,7 @@ def test_view_records_a_world_started_node_by_node(spawn_python, graph, tmp_path
     assert 'advice_events of 0 robots' in watcher.output  # a world alone: no robots' advice
 
 
+@pytest.mark.live
 def test_a_view_started_after_the_reset_draws_the_arena_as_it_is(spawn_python, graph, tmp_path):
     # world/arena_state keeps its last samples for late subscribers (transient local): the
     # view needs no new step to show the arena, and no match race can lose the reset.

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 from preference_advice_interfaces.msg import ArenaState
 from preference_advice_interfaces.srv import ConfigureWorld, ResetWorld, StepWorld
 
@@ -11,6 +12,7 @@ from preference_advice_ros.ros_backend.processes import ros_args
 WORLD = 'preference_advice_ros.nodes.world_node'
 
 
+@pytest.mark.live
 def test_world_steps_like_the_arena_and_refuses_bad_steps(spawn_python, graph, wait_until):
     world = spawn_python('-m', WORLD, *ros_args(None, {'robot_types': ['S-NR', 'F-R']}))
     world.wait_for_line('world ready', 30)
@@ -43,6 +45,7 @@ def test_world_steps_like_the_arena_and_refuses_bad_steps(spawn_python, graph, w
     assert world.popen.poll() is None
 
 
+@pytest.mark.live
 def test_world_refuses_a_bad_parameter_naming_it(spawn_python, tmp_path):
     path = tmp_path / 'world.yaml'
     path.write_text('/**:\n  ros__parameters:\n    max_iterations: 0\n')

@@ -6,6 +6,7 @@ import numpy as np
 import pybullet
 import pytest
 
+from preference_advice_ros.core.teacher import TeacherPolicy
 from preference_advice_ros.world.arena import ROBOT_TYPES, robot_traits
 from preference_advice_ros.world.state import decode
 
@@ -40,20 +41,29 @@ def _check(arena, snap, previous):
 @pytest.mark.parametrize('seed', [0, 1, 2])
 def test_random_runs_keep_the_rules(make_arena, seed):
     arena = make_arena(ROBOT_TYPES)
-    arena.reset(seed)
-    # A bias towards moving makes the robots cover ground and meet obstacles and each other.
+    states = arena.reset(seed)
+    # Robots 0 and 2 sample the teacher's advice, so items are picked up and returned; 1 and
+    # 3 move at random with a bias towards moving, so they cover ground and meet obstacles
+    # and each other. Every rule _check tests must have been exercised: counted below.
     rng = np.random.default_rng(seed)
+    teacher = TeacherPolicy()
     previous = arena.snapshot()
+    carried = returned = 0
     for _ in range(1500):
         done = arena.done
-        actions = [None if done[i] else int(rng.choice(4, p=[0.55, 0.2, 0.2, 0.05]))
-                   for i in range(4)]
+        actions = [None if done[i] else
+                   int(rng.choice(4, p=teacher.advise(states[i]).probabilities)) if i % 2 == 0
+                   else int(rng.choice(4, p=[0.55, 0.2, 0.2, 0.05])) for i in range(4)]
         result = arena.step(actions)
+        states = result.states
         snap = arena.snapshot()
         _check(arena, snap, previous)
+        carried += sum(snap.carrying)
+        returned += sum(snap.done) - sum(previous.done)
         previous = snap
         if result.finished or result.truncated:
             break
+    assert carried > 0 and returned > 0, (carried, returned)
 
 
 def test_one_ray_batch_per_iteration_and_no_rebuild(make_arena, monkeypatch):
