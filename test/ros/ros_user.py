@@ -359,6 +359,15 @@ def embedded_runs(out: Path, experiments: Sequence[int], *, trials: int, runs: i
     return out
 
 
+def process_gone(pid: int) -> bool:
+    """Whether no process `pid` is left (one that exited but is a zombie still counts)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    return False
+
+
 def no_tracebacks(output: str) -> list[str]:
     """Lines that show a Python traceback or a crash (empty when there is none)."""
     bad = re.compile(r'Traceback \(most recent call last\)|Segmentation fault|'

@@ -21,6 +21,7 @@ from ros_user import (
     colcon_install,
     need_ros2_tools,
     no_tracebacks,
+    process_gone,
     reserved_domain,
     run,
     user_env,
@@ -81,14 +82,6 @@ def _started(output: str, executable: str) -> list[int]:
         rf'\[{executable}-\d+\]: process started with pid \[(\d+)\]', output)]
 
 
-def _gone(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return True
-    return False
-
-
 def test_sigterm_on_ros2_launch_stops_every_node_like_ctrl_c(install: Path, tmp_path: Path,
                                                             wait_until):
     # SIGTERM to ros2 launch alone, as timeout, systemd and docker stop send it: no node may
@@ -107,7 +100,7 @@ def test_sigterm_on_ros2_launch_stops_every_node_like_ctrl_c(install: Path, tmp_
             assert len(nodes) == 6, launch.output
             os.kill(launch.pid, signal.SIGTERM)
             code = launch.wait(90)
-            wait_until(lambda: all(_gone(pid) for pid in nodes), 30,
+            wait_until(lambda: all(process_gone(pid) for pid in nodes), 30,
                        'every node to exit after the launch ended')
         finally:
             launch.stop()

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import os
 import re
 import signal
 from pathlib import Path
 
 import pytest
 from preference_advice_interfaces.msg import RunMetrics
+from ros_user import process_gone
 
 from preference_advice_ros.experiments import results
 from preference_advice_ros.experiments.settings import load_settings, load_stats_settings
@@ -38,14 +38,6 @@ def _team(spawn_python, tmp_path, *extra: str):  # noqa: ANN001, ANN202
                         *extra)
 
 
-def _gone(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return True
-    return False
-
-
 def _trial_files(out: Path) -> dict[Path, tuple[int, bytes]]:
     return {p: (p.stat().st_mtime_ns, p.read_bytes()) for p in out.glob('trials/*/*.json')}
 
@@ -65,7 +57,7 @@ def test_ctrl_c_keeps_completed_trials_and_the_rerun_equals_the_embedded_backend
     first.popen.send_signal(signal.SIGINT)  # impatient users press it twice
     assert first.wait(timeout=60) == 130, first.output
     assert '[team] stopped:' in first.output
-    wait_until(lambda: all(_gone(p) for p in pids), 10, 'every node process to exit')
+    wait_until(lambda: all(process_gone(p) for p in pids), 10, 'every node process to exit')
     kept = _trial_files(out)
     assert 1 <= len(kept) < 3, sorted(kept)  # 3 trials in all: one per condition
     for path in kept:
@@ -110,7 +102,7 @@ def test_sigterm_stops_the_launcher_and_every_node(spawn_python, tmp_path, wait_
     team.popen.send_signal(signal.SIGTERM)  # what systemd, docker stop and kill send
     assert team.wait(timeout=60) == 143, team.output  # 128 + SIGTERM, as a shell reports it
     assert '[team] interrupted; stopping every node' in team.output
-    wait_until(lambda: all(_gone(p) for p in pids), 10, 'every node process to exit')
+    wait_until(lambda: all(process_gone(p) for p in pids), 10, 'every node process to exit')
 
 
 @pytest.mark.live

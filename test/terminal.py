@@ -1,4 +1,4 @@
-"""A process on a pseudo-terminal, typed into as a person types (issue 15's headless tests).
+"""A process on a pseudo-terminal, typed into as a person types.
 
 The process gets the pty's slave end as stdin, stdout and stderr (so it sees a terminal:
 `isatty` is true and it may switch to cbreak mode) and as its controlling terminal, in a
@@ -9,6 +9,7 @@ timeout.
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import os
 import re
@@ -18,23 +19,30 @@ import termios
 import threading
 import time
 from collections.abc import Sequence
+from pathlib import Path
 
 
 def _control_stdin() -> None:
-    """In the child, after setsid: make stdin (the pty) its controlling terminal."""
+    """In the child, after setsid: make stdin (the pty) its controlling terminal.
+
+    SIGINT gets its default disposition, as in a terminal's foreground job: a parent that
+    ignores it (a background job's) would pass that on, and Python would not raise on it.
+    """
     fcntl.ioctl(0, termios.TIOCSCTTY, 0)
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 class Terminal:
     """`args` running on a fresh pty; `wait_for`, `count`, `type`, `stop`."""
 
-    def __init__(self, args: Sequence[str], env: dict[str, str]) -> None:
+    def __init__(self, args: Sequence[str], env: dict[str, str] | None = None,
+                 cwd: Path | None = None) -> None:
         master, slave = os.openpty()
         self._master = master
         try:
             self.popen = subprocess.Popen(list(args), stdin=slave, stdout=slave, stderr=slave,
-                                          env=env, start_new_session=True, close_fds=True,
-                                          preexec_fn=_control_stdin)
+                                          env=env, cwd=cwd, start_new_session=True,
+                                          close_fds=True, preexec_fn=_control_stdin)
         finally:
             os.close(slave)
         self._text = ''
@@ -86,6 +94,16 @@ class Terminal:
         data = keys.encode()
         while data:  # a full pty takes part of a write
             data = data[os.write(self._master, data):]
+
+    def kill(self, timeout: float = 30.0) -> None:
+        """SIGKILL whatever is left of the process group (workers too); reap the process."""
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(self.popen.pid, signal.SIGKILL)
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            self.popen.wait(timeout)
+        self._reader.join(timeout)
+        with contextlib.suppress(OSError):
+            os.close(self._master)
 
     def stop(self, timeout: float = 20.0) -> int:
         """Ctrl-C (SIGINT to the process group), then SIGKILL after `timeout`; the exit code."""
