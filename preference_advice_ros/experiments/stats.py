@@ -289,10 +289,11 @@ def bootstrap_std_change(a: np.ndarray, b: np.ndarray, *, draws: int, rng: np.ra
             out[k:k + 500] = x[idx[k:k + 500]].std(axis=1, ddof=1).mean(axis=1)
         return out
 
-    estimate = float(a.std(axis=0, ddof=1).mean() / b.std(axis=0, ddof=1).mean() - 1.0)
     sa = spread(a, rng.integers(0, a.shape[0], (draws, a.shape[0])))
     sb = spread(b, rng.integers(0, b.shape[0], (draws, b.shape[0])))
+    # No spread at all in b (every run capped, say) leaves the ratio undefined: NaN, quietly.
     with np.errstate(divide='ignore', invalid='ignore'):
+        estimate = float(a.std(axis=0, ddof=1).mean() / b.std(axis=0, ddof=1).mean() - 1.0)
         low, high = _percentile_interval(sa / sb - 1.0, confidence)
     return estimate, low, high
 
