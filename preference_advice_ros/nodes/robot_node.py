@@ -14,15 +14,17 @@ Topics:
     preference      PreferenceVector  preference levels and confidence, every act phase
     advice_events   AdviceEvent       what the advice mechanism did, every act phase
 
-Threads: the lockstep services run on the node's own SingleThreadedExecutor (the coordinator
-calls them one at a time per robot). request_advice, exchange_stats and the clients to the
-advisers live on a helper node (`robot_node_advice`, same namespace) spun by a second
-SingleThreadedExecutor in its own thread, so teammates are answered, and advisers' answers
-are taken, while this robot is itself inside choose_action waiting for them. The helper
-ignores the process's global ROS arguments (it gets the namespace explicitly), so a
-`-r __node:=...` from `ros2 launch` renames only the robot node itself. (Two
-single-threaded executors measured 0.8 ms per round trip here, rclpy's MultiThreadedExecutor
-1.5 ms: see `preference-advice bench ros`.) No callback ever calls a sync `Client.call()`.
+Threads: the lockstep services run on the node's own executor, rclpy's EventsExecutor (the
+coordinator calls them one at a time per robot; it costs a call about a third of the CPU a
+SingleThreadedExecutor does). request_advice, exchange_stats and the clients to the advisers
+live on a helper node (`robot_node_advice`, same namespace) spun by a SingleThreadedExecutor
+in its own thread (request_advice is a coroutine, which the EventsExecutor does not run), so
+teammates are answered, and advisers' answers are taken, while this robot is itself inside
+choose_action waiting for them. The helper ignores the process's global ROS arguments (it
+gets the namespace explicitly), so a `-r __node:=...` from `ros2 launch` renames only the
+robot node itself. (Two single-threaded executors measured 0.8 ms per round trip here,
+rclpy's MultiThreadedExecutor 1.5 ms: see `preference-advice bench ros`.) No callback ever
+calls a sync `Client.call()`.
 
 Lockstep ticks: the coordinator numbers every iteration's learn phase (`tick`); an advisee
 passes its tick in every advice request, and an adviser answers only once it has learned that
@@ -119,9 +121,9 @@ KEEP_CHECKPOINTS = 2
 #: cannot take every place and so refuse its own request) while memory stays bounded.
 MAX_WAITING = 8
 
-#: Seconds between checks for waiting advice requests past the advice timeout (only while
-#: some wait).
-WAITER_CHECK_S = 0.005
+#: Shortest period of the timer that refuses waiting advice requests at their deadline (it
+#: is armed for the earliest deadline, so it fires only when a request really times out).
+MIN_EXPIRY_S = 0.001
 
 _SAFE = re.compile(r'[^A-Za-z0-9_.-]')
 
@@ -337,9 +339,12 @@ class RobotNode(Node):
         # Wakes the advice executor when the lockstep thread answers a waiting request.
         self._advice_wake = self.advice_node.create_guard_condition(
             lambda: None, callback_group=self._advice_group)
+        # Armed for the earliest waiting deadline only (no periodic checks while requests
+        # wait: the learn that answers them wakes the advice executor itself).
         self._expiry = self.advice_node.create_timer(
-            WAITER_CHECK_S, self._expire_waiters, callback_group=self._advice_group)
-        self._expiry.cancel()  # runs only while requests wait
+            self.timeout_s, self._expire_waiters, callback_group=self._advice_group)
+        self._expiry.cancel()
+        self._expiry_at: float | None = None  # the deadline the timer is armed for
         self.advice_node.create_service(RequestAdvice, 'request_advice',
                                         self._on_request_advice,
                                         callback_group=self._advice_group)
@@ -584,8 +589,16 @@ class RobotNode(Node):
                         f'of {self.robot_name} (at most {MAX_WAITING}); asked for tick {tick}')
             waiter = TickWaiter(tick, requester, time.monotonic() + self.timeout_s)
             self._waiters.append(waiter)
-        self._expiry.reset()
+        if self._expiry_at is None or waiter.deadline < self._expiry_at:
+            self._arm_expiry(waiter.deadline)
         return waiter
+
+    def _arm_expiry(self, deadline: float) -> None:
+        """Fire the expiry timer at `deadline` (the advice executor's thread only)."""
+        self._expiry_at = deadline
+        delay = max(MIN_EXPIRY_S, deadline - time.monotonic())
+        self._expiry.timer_period_ns = int(delay * 1e9)
+        self._expiry.reset()
 
     def _set_tick(self, tick: int) -> None:
         if not tick:
@@ -618,8 +631,12 @@ class RobotNode(Node):
                                     f'within {self.timeout_s:g} s (it is at tick '
                                     f'{self.learned_tick})')
             self._waiters = kept
-            if not kept:
-                self._expiry.cancel()
+            earliest = min((w.deadline for w in kept), default=None)
+        if earliest is None:
+            self._expiry.cancel()
+            self._expiry_at = None
+        else:
+            self._arm_expiry(earliest)
 
     def _wake_advice(self) -> None:
         try:
@@ -843,7 +860,10 @@ def main(args: list[str] | None = None) -> int:
         refused to start (a bad parameter or params file, or its name taken in the domain).
     """
     with NodeMain('robot_node', args) as run:
-        node = run.start(RobotNode, executors=2)
+        # The lockstep node's callbacks are plain functions: the EventsExecutor runs them. The
+        # advice node's request_advice is a coroutine, which only the SingleThreadedExecutor
+        # runs.
+        node = run.start(RobotNode, executors=2, events=True)
         executor, advice_executor = run.executors
         run.cleanup.append(node.stopping)
         advice_executor.add_node(node.advice_node)

@@ -40,7 +40,7 @@ from typing import Any
 import rclpy
 import yaml
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
@@ -376,13 +376,13 @@ class NodeMain:
         self.cleanup: list[Callable[[], Any]] = []
         self.threads: list[threading.Thread] = []
         self.on_interrupt: Callable[[int], int] | None = None
-        self.executors: list[SingleThreadedExecutor] = []
+        self.executors: list[Executor] = []
         self._initialised = False
 
     def __enter__(self) -> NodeMain:
         return self
 
-    def spin(self, executor: SingleThreadedExecutor) -> None:
+    def spin(self, executor: Executor) -> None:
         """Spin `executor` until a signal (KeyboardInterrupt) or the context's shutdown.
 
         In slices of `SPIN_SLICE_S`: a signal's Python handler runs only between them, since
@@ -396,12 +396,22 @@ class NodeMain:
         if self.interrupts.received:
             raise KeyboardInterrupt(signal.Signals(self.interrupts.received[0]).name)
 
-    def start(self, make: Callable[[], Node], executors: int = 1) -> Any:
+    def start(self, make: Callable[[], Node], executors: int = 1, *,
+              events: bool = False) -> Any:
         """Initialise rclpy with the arguments, make the executors, then build the node.
 
         The executors (`self.executors`, single-threaded) exist before `make()` runs, so
         once the node has said it is ready a Ctrl-C can no longer land in an executor's
         construction (an invalid context there leaves a half-built executor behind).
+
+        Args:
+            make: Builds the node.
+            executors: How many executors to make.
+            events: Make the first one rclpy's EventsExecutor: it dispatches from C++ and
+                rebuilds no wait set per event, so a service call costs its server about a
+                third of the CPU a SingleThreadedExecutor takes (`preference-advice bench
+                ros`). Only for nodes whose callbacks are plain functions (it does not run
+                coroutines) and whose entities all exist before it spins.
 
         Raises:
             Refused: If the ROS arguments are refused (the block ends with code 2).
@@ -413,6 +423,10 @@ class NodeMain:
             raise Refused(error)
         self._initialised = True
         self.executors = [SingleThreadedExecutor() for _ in range(executors)]
+        if events:
+            from rclpy.experimental import EventsExecutor
+
+            self.executors[0] = EventsExecutor()
         self.node = make()
         return self.node
 

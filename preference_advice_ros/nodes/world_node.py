@@ -194,8 +194,10 @@ def main(args: list[str] | None = None) -> int:
         refused to start (a bad parameter or params file, or its name taken in the domain).
     """
     with NodeMain('world_node', args) as run:
-        node = run.start(WorldNode)
-        executor = run.executors[0]  # single-threaded: one call at a time, the arena is sequential
+        # One call at a time (the arena is sequential), dispatched by the EventsExecutor: every
+        # callback is a plain function.
+        node = run.start(WorldNode, events=True)
+        executor = run.executors[0]
         executor.add_node(node)
         run.spin(executor)
     return run.code

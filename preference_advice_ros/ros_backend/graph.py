@@ -3,21 +3,35 @@
 The coordinator, the demo, the benchmark and the tests drive robots and the world from plain
 Python code. `GraphClient` owns a node spun by a SingleThreadedExecutor in a background
 thread (the fastest round trips on these machines, see the ros2-jazzy-from-pypi note) and
-offers `call(...)`: an async request waited on with a timeout, safe because the caller is
-never an executor callback. `call_many` sends one request to each of several robots at once
-and waits for all (the lockstep phases fan out this way).
+offers `call(...)`: a request waited on with a timeout, safe because the caller is never an
+executor callback. `call_many` sends one request to each of several robots at once and waits
+for all (the lockstep phases fan out this way).
+
+The calls' clients belong to a callback group no executor runs (`CallerWaits`): the calling
+thread sends the requests, waits on a wait set of just those clients and takes the responses
+itself. Handing every response over from the spin thread (a wait set of every entity of the
+node rebuilt per response, a future, an Event) cost the coordinator about half its CPU per
+lockstep call (`preference-advice bench ros`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 from collections.abc import Sequence
 from typing import Any
 
 import rclpy
+from rclpy.callback_groups import CallbackGroup
+from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException, ShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+
+#: Seconds of one wait for responses while a `stop` event may end the call (how late at most
+#: a stop is seen).
+STOP_SLICE_S = 0.05
 
 
 class CallError(RuntimeError):
@@ -27,6 +41,25 @@ class CallError(RuntimeError):
         self.service = service
         self.reason = reason
         super().__init__(f'{service}: {reason}')
+
+
+class CallerWaits(CallbackGroup):
+    """A callback group no executor runs: its clients' responses are taken by the caller.
+
+    Executors leave out every entity their group refuses (`can_execute`), so a client in this
+    group is never in an executor's wait set and its responses stay for `GraphClient`.
+    """
+
+    def can_execute(self, entity: Any) -> bool:
+        """Never: no executor takes these clients' responses."""
+        return False
+
+    def beginning_execution(self, entity: Any) -> bool:
+        """Never (see `can_execute`)."""
+        return False
+
+    def ending_execution(self, entity: Any) -> None:
+        """Nothing to release."""
 
 
 class GraphClient:
@@ -42,6 +75,11 @@ class GraphClient:
                 node, which spins in its `main`); then no thread is started here.
         """
         self._clients: dict[tuple[type, str], Any] = {}
+        # Clients of `call_many`, waited on by the caller; one lock each, so that two threads
+        # calling one service never take each other's responses.
+        self._direct: dict[tuple[type, str], tuple[Any, threading.Lock]] = {}
+        self._caller_waits = CallerWaits()
+        self._direct_lock = threading.Lock()
         #: Set it to end every call being waited for at once (CallError 'stopped'): the
         #: coordinator's Ctrl-C need not wait out a call's timeout.
         self.stop: threading.Event | None = None
@@ -68,12 +106,21 @@ class GraphClient:
             self._clients[key] = self.node.create_client(srv_type, service)
         return self._clients[key]
 
+    def _direct_client(self, srv_type: type, service: str) -> tuple[Any, threading.Lock]:
+        """Return (creating once) the caller-waited client of `service` and its lock."""
+        key = (srv_type, service)
+        with self._direct_lock:
+            if key not in self._direct:
+                self._direct[key] = (self.node.create_client(
+                    srv_type, service, callback_group=self._caller_waits), threading.Lock())
+            return self._direct[key]
+
     def wait_for(self, services: Sequence[tuple[type, str]], timeout: float) -> list[str]:
         """Wait until every service is on the graph; return those still missing."""
         deadline = time.monotonic() + timeout
         missing = list(services)
         while missing:
-            missing = [s for s in missing if not self.client(*s).service_is_ready()]
+            missing = [s for s in missing if not self._direct_client(*s)[0].service_is_ready()]
             if not missing or time.monotonic() >= deadline:
                 break
             time.sleep(0.02)
@@ -130,36 +177,20 @@ class GraphClient:
 
     def _call_many(self, calls: Sequence[tuple[type, str, Any]], timeout: float,
                    check: bool) -> list[Any]:
-        futures = []
-        for srv_type, service, request in calls:
-            client = self.client(srv_type, service)
+        entries = [self._direct_client(srv_type, service) for srv_type, service, _ in calls]
+        for (client, _), (srv_type, service, request) in zip(entries, calls, strict=True):
+            if not isinstance(request, srv_type.Request):
+                raise TypeError(f'{service}: a {type(request).__name__} is not a '
+                                f'{srv_type.__name__} request')
             if not client.service_is_ready() and not client.wait_for_service(
                     timeout_sec=timeout):
-                for other, done_client in futures:
-                    done_client.remove_pending_request(other)
                 raise CallError(service, 'not on the graph')
-            futures.append((client.call_async(request), client))
-        done = threading.Event()
-        remaining = [len(futures)]
-        lock = threading.Lock()
-
-        def finished(_: Any) -> None:
-            with lock:
-                remaining[0] -= 1
-                if remaining[0] == 0:
-                    done.set()
-
-        for future, _ in futures:
-            future.add_done_callback(finished)
-        stopped = self._wait(done, timeout)
-        if not done.is_set():
-            slow = ''
-            for (future, client), (_, service, _) in zip(futures, calls, strict=True):
-                if not future.done():
-                    client.remove_pending_request(future)
-                    slow = slow or service
-            raise CallError(slow, 'stopped' if stopped else f'no answer within {timeout:g} s')
-        responses = [future.result() for future, _ in futures]
+        # One lock per client, taken in one order (no two callers deadlock).
+        locks = sorted({id(lock): lock for _, lock in entries}.items())
+        with contextlib.ExitStack() as held:
+            for _, lock in locks:
+                held.enter_context(lock)
+            responses = self._exchange([client for client, _ in entries], calls, timeout)
         if self.measure:
             from rclpy.serialization import serialize_message
 
@@ -176,21 +207,71 @@ class GraphClient:
                     raise CallError(service, f'refused: {response.error}')
         return responses
 
-    def _wait(self, done: threading.Event, timeout: float) -> bool:
-        """Wait for `done` at most `timeout` s; return True if `stop` ended the wait."""
-        stop = self.stop
-        if stop is None:
-            done.wait(timeout)
-            return False
-        deadline = time.monotonic() + timeout
-        while not done.is_set():
-            if stop.is_set():
-                return True
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                break
-            done.wait(min(remaining, 0.05))
-        return False
+    def _exchange(self, clients: list[Any], calls: Sequence[tuple[type, str, Any]],
+                  timeout: float) -> list[Any]:
+        """Send every request, then wait on the clients and take the responses, in order.
+
+        A response to an earlier request that timed out arrives with another sequence number
+        and is dropped.
+
+        Raises:
+            CallError: If an answer does not come within `timeout`, `stop` is set, or the
+                node or context goes away.
+        """
+        responses: list[Any] = [None] * len(calls)
+        pending: dict[int, tuple[Any, dict[int, int]]] = {}  # id(client) -> (client, seq -> i)
+        try:
+            for i, (client, (_, _, request)) in enumerate(zip(clients, calls, strict=True)):
+                with client.handle:
+                    sequence = client.handle.send_request(request)
+                pending.setdefault(id(client), (client, {}))[1][sequence] = i
+            deadline = time.monotonic() + timeout
+            stop = self.stop
+            while pending:
+                if stop is not None and stop.is_set():
+                    raise CallError(self._slowest(pending, calls), 'stopped')
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    raise CallError(self._slowest(pending, calls),
+                                    f'no answer within {timeout:g} s')
+                waited = [client for client, _ in pending.values()]
+                self._wait_clients(waited, remaining if stop is None
+                                   else min(remaining, STOP_SLICE_S))
+                for key, (client, sequences) in list(pending.items()):
+                    while sequences:
+                        with client.handle:
+                            header, response = client.handle.take_response(
+                                client.srv_type.Response)
+                        if header is None:
+                            break
+                        i = sequences.pop(header.request_id.sequence_number, None)
+                        if i is not None:
+                            responses[i] = response
+                    if not sequences:
+                        del pending[key]
+        except (InvalidHandle, _rclpy.RCLError) as error:  # the node or context is gone
+            raise CallError(self._slowest(pending, calls) if pending else calls[0][1],
+                            f'the request failed: {error}') from None
+        return responses
+
+    @staticmethod
+    def _slowest(pending: dict[int, tuple[Any, dict[int, int]]],
+                 calls: Sequence[tuple[type, str, Any]]) -> str:
+        """The service of the first call still without an answer."""
+        return calls[min(i for _, sequences in pending.values() for i in sequences.values())][1]
+
+    def _wait_clients(self, clients: list[Any], timeout: float) -> None:
+        """Block until a response is ready on one of `clients`, or `timeout` s pass."""
+        context = self.node.context
+        with contextlib.ExitStack() as handles:
+            handles.enter_context(context.handle)
+            for client in clients:
+                handles.enter_context(client.handle)
+            wait_set = _rclpy.WaitSet(0, 0, 0, len(clients), 0, 0, context.handle)
+            wait_set.clear_entities()
+            for client in clients:
+                wait_set.add_client(client.handle)
+            wait_set.wait(max(1, int(timeout * 1e9)))
 
     def close(self) -> None:
         """Stop spinning and destroy the node (not a node given by its owner)."""

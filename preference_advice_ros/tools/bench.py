@@ -2,18 +2,19 @@
 
 Prints `name: value` lines:
 
-* advice round trip between two robot processes (RequestAdvice, a client in this process
-  with a background executor thread, the robot's advice executor answering): p50, p99;
+* advice round trip between two robot processes (RequestAdvice, a GraphClient in this process
+  waiting on its client itself, the robot's advice executor answering): p50, p99;
 * its floor, measured in the same run, alternating with it: a plain rclpy echo service in
-  another process with the robot node's executor set-up (the service on a helper node spun by
-  a SingleThreadedExecutor in a thread, the main node by a second one), answering the same
+  another process with the robot node's advice set-up (the service on a helper node spun by
+  a SingleThreadedExecutor in a thread; the main node, idle, by a second one), answering the same
   RequestAdvice with a constant response of the same size: `floor.p50_ms`, and the ratios
   `advice_ratio_to_floor` (advice p50 / floor p50) and `iteration_ratio_to_floor` (one team
   iteration / floor p50), which hold across machines where milliseconds do not;
 * team iterations per second: world + 4 robot processes + this process as coordinator,
   Preference Advice, topics published, over `--runs` runs of up to `--cap` iterations;
-* the CPU all team processes use per iteration, and the lowest iteration ratio it allows on
-  this machine's cores (`cpu_bound_iteration_ratio_to_floor`);
+* the CPU all team processes use per iteration (`iteration_cpu_ms`, printed beside the
+  floor's CPU per call, and split into coordinator, world and robots), and the lowest
+  iteration ratio it allows on this machine's cores (`cpu_bound_iteration_ratio_to_floor`);
 * messages and bytes per run (serialized CDR sizes): lockstep service calls of the
   coordinator, advice requests between robots, topic messages; and how the advice part falls
   over runs as the robots need less advice (the paper's communication-cost argument).
@@ -44,21 +45,22 @@ def _checkpoint_dir() -> str:
     return _CHECKPOINTS[0]
 
 
-def _cpu_seconds(pids: Sequence[int]) -> float:
-    """CPU seconds (user + system, every thread) used so far by this process and `pids`.
+def _process_cpu_seconds(pid: int) -> float:
+    """CPU seconds (user + system, every thread) used so far by process `pid`.
 
     Read from /proc (Linux); a process that has ended counts 0.
     """
-    total = time.process_time()
-    ticks = os.sysconf('SC_CLK_TCK')
-    for pid in pids:
-        try:
-            with open(f'/proc/{pid}/stat', encoding='ascii') as handle:
-                fields = handle.read().rpartition(')')[2].split()
-        except OSError:
-            continue
-        total += (int(fields[11]) + int(fields[12])) / ticks  # utime, stime
-    return total
+    try:
+        with open(f'/proc/{pid}/stat', encoding='ascii') as handle:
+            fields = handle.read().rpartition(')')[2].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')  # utime, stime
+
+
+def _cpu_seconds(pids: Sequence[int]) -> float:
+    """CPU seconds used so far by this process and `pids` (see `_process_cpu_seconds`)."""
+    return time.process_time() + sum(_process_cpu_seconds(pid) for pid in pids)
 
 
 def _percentile(values: list[float], q: float) -> float:
@@ -232,14 +234,25 @@ def _team(runs: int, cap: int, seed: int, count: bool
         graph.measure = count
         seconds = iterations = cpu = 0.0
         pids = [p.pid for p in processes]
+        # CPU by part of the team: this process (the coordinator), the world, the robots.
+        parts = {'coordinator': 0.0, 'world': 0.0, 'robots': 0.0}
+
+        def by_part() -> dict[str, float]:
+            return {'coordinator': time.process_time(),
+                    'world': _process_cpu_seconds(pids[0]),
+                    'robots': sum(_process_cpu_seconds(pid) for pid in pids[1:])}
+
         for run in range(runs):
             before = (graph.messages, graph.bytes, counter.messages if count else 0,
                       counter.bytes if count else 0)
             used = _cpu_seconds(pids)
+            part_used = by_part()
             start = time.perf_counter()
             record = loop.run_once(team, world, run, loop.run_seed(seed, run), names, True)
             seconds += time.perf_counter() - start
             cpu += _cpu_seconds(pids) - used
+            for part, value in by_part().items():
+                parts[part] += value - part_used[part]
             iterations += record.iterations
             if count:
                 time.sleep(0.2)  # let the last topic messages arrive before counting
@@ -263,7 +276,9 @@ def _team(runs: int, cap: int, seed: int, count: bool
         stop_all(processes)
         sink.close()
     return {'iterations_per_s': iterations / seconds,
-            'cpu_ms_per_iteration': 1e3 * cpu / iterations}, per_run
+            'cpu_ms_per_iteration': 1e3 * cpu / iterations,
+            **{f'cpu_ms_per_iteration.{part}': 1e3 * value / iterations
+               for part, value in parts.items()}}, per_run
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -315,6 +330,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             # iteration_ratio_to_floor this machine allows for this much work.
             cores = len(os.sched_getaffinity(0))
             print(f'floor.cpu_ms_per_call: {floor["cpu_ms"]:.3f}')
+            print(f'iteration_cpu_ms: {team["cpu_ms_per_iteration"]:.3f}')
+            for part in ('coordinator', 'world', 'robots'):
+                print(f'iteration_cpu_ms.{part}: '
+                      f'{team[f"cpu_ms_per_iteration.{part}"]:.3f}')
             print(f'ros.advice_round_trip.cpu_ms_per_call: {trip["cpu_ms"]:.3f}')
             print(f'ros.team4_preference_advice.cpu_ms_per_iteration: '
                   f'{team["cpu_ms_per_iteration"]:.3f}')
