@@ -28,6 +28,9 @@ from preference_advice_ros.core.params import AdviceExchangeParams, PreferenceAd
 __all__ = ['ACCEPT', 'CEASE', 'SKIP']
 META_ACTIONS = ('accept', 'skip', 'cease')
 _EMPTY: tuple[str, ...] = ()
+LocalTables = tuple[tuple[np.ndarray, ...], list[float]]
+"""Local advisers' tables for the kernel: the learners' `tables` arrays (the advisee's first),
+then [p_min, modified, fill] per table."""
 
 
 class RandomSource(Protocol):
@@ -90,7 +93,7 @@ def check_advice(advice: Advice, n: int, adviser: str) -> None:
         raise ValueError(f'adviser {adviser!r}: confidence {advice.confidence!r} not in [0, 1]')
 
 
-class Relevance(dict):  # type: ignore[type-arg]
+class Relevance(dict[str, float]):
     """The relevance omega per adviser name (eq 22), first-seen order, counting its writes.
 
     Preference Advice keeps its local advisers' omega in the kernel's buffer between
@@ -134,7 +137,7 @@ class Relevance(dict):  # type: ignore[type-arg]
         self.sync()
         return super().__eq__(other)
 
-    __hash__ = None  # type: ignore[assignment]
+    __hash__ = None
 
     def __repr__(self) -> str:
         self.sync()
@@ -173,7 +176,7 @@ class Relevance(dict):  # type: ignore[type-arg]
         self.writes += 1
         super().clear()
 
-    def setdefault(self, key: str, default: float = 0.0) -> float:  # type: ignore[override]  # noqa: D102
+    def setdefault(self, key: str, default: float = 0.0) -> float:  # noqa: D102
         self.sync()
         self.writes += 1
         return super().setdefault(key, default)
@@ -288,7 +291,7 @@ class PreferenceAdvice(_Counters):
         self._eb = p.experience_bins
         self._n_meta_states = self._pb * 2 * self._eb
         self._relevance = Relevance(sync=self._sync)
-        self._omega_tables: tuple | None = None
+        self._omega_tables: LocalTables | None = None
         self._omega_writes = 0
         self._omega_names: list[str] = []
         self._omega_unknown = 0  # of those names, how many the relevance does not hold yet
@@ -298,7 +301,7 @@ class PreferenceAdvice(_Counters):
         self._capacity = 0
         self._allocate(8, np.zeros(self._n_meta_states * 3),
                        np.zeros(self._n_meta_states * 3, dtype=np.int64))
-        self._no_tables = ((np.zeros(0, dtype=np.uint32),), [])  # no table is read
+        self._no_tables: LocalTables = ((np.zeros(0, dtype=np.uint32),), [])  # none is read
         self.begin_run()
 
     requested_steps = _in_buffer(_k.I_REQUESTED_STEPS, 'Steps at which advisers were polled.')
@@ -341,7 +344,9 @@ class PreferenceAdvice(_Counters):
             iw[slot] = value
         fw[at[_k.I_AT_META_Q]:at[_k.I_AT_META_Q] + size] = meta_q
         iw[at[_k.I_AT_META_N]:at[_k.I_AT_META_N] + size] = meta_n
-        self._fw, self._iw, self._capacity = fw, iw, capacity
+        self._fw: np.ndarray = fw
+        self._iw: np.ndarray = iw
+        self._capacity = capacity
         self._at = at
         self._at_p, self._at_p_out = at[_k.I_AT_P], at[_k.I_AT_P_OUT]
         self._at_omega, self._at_ans = at[_k.I_AT_OMEGA], at[_k.I_AT_ANS]
@@ -451,7 +456,7 @@ class PreferenceAdvice(_Counters):
         action = self.act_local(state, tables, advisers, rng)[0]
         return self._decision(advisers, None), action
 
-    def act_local(self, state: int, tables: tuple[tuple[np.ndarray, ...], list[float]],
+    def act_local(self, state: int, tables: LocalTables,
                   advisers: Sequence[Adviser], rng: RandomSource) -> tuple[int, int]:
         """`decide_local` without the record: returns the action and the decision's serial.
 
@@ -480,7 +485,7 @@ class PreferenceAdvice(_Counters):
         self._local_advisers = advisers
         return (result & 0xFFFF) - 1, serial
 
-    def _set_local_tables(self, tables: tuple[tuple[np.ndarray, ...], list[float]],
+    def _set_local_tables(self, tables: LocalTables,
                           advisers: Sequence[Adviser]) -> None:
         """Lay the tables' parameters and the advisers' omega out in the kernel's buffers."""
         m = len(advisers)
@@ -502,7 +507,12 @@ class PreferenceAdvice(_Counters):
         self._omega_unknown = sum(not dict.__contains__(relevance, x) for x in names)
         self._window = 3 * m + 3  # numbers enough for any decision
         arrays = tables[0]
-        for kernel, count in ((_k.decide_with_tables, 4), (_k.decide_with_six_tables, 6)):
+        # The kernels differ in arity: the call passes the arguments laid out for the one chosen.
+        self._decide: Callable[..., int]
+        self._arguments: tuple[object, ...]
+        kernels: tuple[tuple[Callable[..., int], int], ...] = (
+            (_k.decide_with_tables, 4), (_k.decide_with_six_tables, 6))
+        for kernel, count in kernels:
             if len(arrays) <= count:
                 self._decide = kernel
                 self._arguments = (m, *arrays, *(_k.NO_TABLE,) * (count - len(arrays)))
@@ -526,7 +536,8 @@ class PreferenceAdvice(_Counters):
         self._allocate(max(m, 2 * self._capacity), self.meta_q.copy(), self.meta_n.copy())
 
     def _run(self, state: int, advisers: Sequence[Adviser], rng: RandomSource,
-             probs: Sequence[float] | None, tables: tuple, count: int) -> tuple[Decision, int]:
+             probs: Sequence[float] | None, tables: LocalTables,
+             count: int) -> tuple[Decision, int]:
         m = len(advisers)
         if m > self._capacity:
             self._grow(m)

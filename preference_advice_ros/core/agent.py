@@ -21,6 +21,7 @@ from preference_advice_ros.core.advice import (
     AdviceExchange,
     Decision,
     ExchangeTracker,
+    LocalTables,
     Mechanism,
     NoAdvice,
     PreferenceAdvice,
@@ -133,7 +134,7 @@ class RobotAgent:
         self._policy_floats = self.learner.policy_floats
         self._probs = np.empty(self._n)
         self._row = np.empty(self._n)  # own_action's scratch
-        self._tables_of: tuple[tuple[Adviser, ...], tuple] = ((), ())
+        self._tables_of: tuple[tuple[Adviser, ...], LocalTables | tuple[()]] = ((), ())
         self._reset_run()
 
     # --- the lockstep loop -------------------------------------------------------------
@@ -239,8 +240,9 @@ class RobotAgent:
                                     self._probs, self._row)
                 serial = -1  # the record is Decision(p_o(s)), p_o(s) in self._probs
             else:
+                # Only PreferenceAdvice is local, and then `tables` is set (else: the slow path).
                 action, serial = self.mechanism.act_local(  # type: ignore[union-attr]
-                    state, tables, advisers, rng)
+                    state, tables, advisers, rng)  # type: ignore[arg-type]
             # Neither sends Q values; the record is built if asked for.
             self._chosen_q = self._qa[state * n + action]
             self.steps += 1
@@ -298,7 +300,7 @@ class RobotAgent:
         self._decision = decision
         self._decision_serial = 0
 
-    def _tables(self, advisers: Sequence[Adviser]) -> tuple | None:
+    def _tables(self, advisers: Sequence[Adviser]) -> LocalTables | None:
         """The kernel's tables of this agent and of `advisers`, when all are local agents."""
         # Keyed on the advisers themselves, not their ids: the cache holds them, so a freed
         # adviser's id can never come back as another agent's and hit stale tables.

@@ -55,7 +55,8 @@ def adviser_visits(adviser: Adviser, state: int) -> int | None:
     """
     count = getattr(adviser, 'visit_count', None)
     if count is not None:
-        return count(state)
+        visits_said: int | None = count(state)
+        return visits_said
     learner = getattr(adviser, 'learner', None)
     visits = getattr(learner, 'temperature_visits', None)
     return None if visits is None else int(visits[state])
@@ -271,11 +272,13 @@ class _AdHoc(_Budgeted):
     def ask_probability(self, visits: int) -> float:
         """P_ask = (1 + v_a)^-sqrt(n_o(s)), n_o(s) = visits - 1 (the earlier visits)."""
         n = max(int(visits) - 1, 0)
-        return (1.0 + self.params.v_a) ** -math.sqrt(n)
+        p: float = (1.0 + self.params.v_a) ** -math.sqrt(n)  # float ** float is typed Any
+        return p
 
     def give_probability(self, psi: float) -> float:
         """P_give = 1 - (1 + v_b)^-Psi(s)."""
-        return 1.0 - (1.0 + self._v_b()) ** -psi
+        p: float = 1.0 - (1.0 + self._v_b()) ** -psi
+        return p
 
     def _v_b(self) -> float:
         raise NotImplementedError

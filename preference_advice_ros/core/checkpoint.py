@@ -53,7 +53,8 @@ def write_checkpoint(path: str | os.PathLike[str], kind: str, meta: Mapping[str,
             handle.write(chunk)
             digest.update(chunk)
         for array in arrays.values():
-            data = memoryview(np.ascontiguousarray(array)).cast('B')
+            # numpy's stubs give ndarray the buffer protocol only for Python >= 3.12.
+            data = memoryview(np.ascontiguousarray(array)).cast('B')  # type: ignore[arg-type]
             handle.write(data)
             digest.update(data)
         handle.write(digest.digest())

@@ -144,7 +144,8 @@ class FrozenAdviser(_Wrapper):
         """The snapshot's advice, if the wrapped adviser is available at all."""
         if self.inner.advise(state) is None:
             return None
-        return self.snapshot.advice(state)
+        advice: Advice | None = self.snapshot.advice(state)
+        return advice
 
     def visit_count(self, state: int) -> int | None:
         """The snapshot's visits of `state`."""

@@ -29,11 +29,26 @@ sees a memory address, and every table it reads is held by its caller for the ca
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Protocol, TypeVar
 
 import numpy as np
 from numba import njit
 
-borrowing = njit(cache=True, _nrt=False)
+if TYPE_CHECKING:
+    from numba.core.dispatcher import Dispatcher
+
+_Kernel = TypeVar('_Kernel', bound=Callable[..., object])
+
+
+class _Compiler(Protocol):
+    """What `njit(...)` with options returns: a decorator that keeps the signature."""
+
+    def __call__(self, kernel: _Kernel, /) -> Dispatcher[_Kernel]: ...
+
+
+# numba's stubs list only its public options, not the private `_nrt`.
+borrowing: _Compiler = njit(cache=True, _nrt=False)  # type: ignore[call-overload]
 """For the kernels Python calls at every step: they borrow their arrays for the call (the
 caller holds them) and allocate none, so numba's reference counts are left out (`_nrt`):
 with them each array argument costs ~70 ns to unbox and every slice two atomic updates."""
@@ -317,7 +332,9 @@ def learner_tables(n_states: int, n_actions: int, state_action: bool, updates: b
 
 @njit(cache=True)
 def _field(t: np.ndarray, slot: int) -> int:
-    return np.int64(t[slot])  # uint32 arithmetic would widen mixed sums to float
+    # uint32 arithmetic would widen mixed sums to float. The ignores here and in `count`
+    # and `learning_rate`: numba's int64 is the annotated int (Python receives an int).
+    return np.int64(t[slot])  # type: ignore[return-value]
 
 
 # Where each count is in t (and Q in t.view(np.float32)): indices, not views, as the kernels
@@ -363,7 +380,7 @@ def count(t: np.ndarray, i: int) -> int:
     v = np.int64(t[i])
     if v < MAX_COUNT:
         t[i] = _uint32_np(v + 1)
-    return v
+    return v  # type: ignore[return-value]
 
 
 # --- the learning update (eqs 4 and 5) ------------------------------------------------------
@@ -408,7 +425,7 @@ def learning_rate(t: np.ndarray, par: np.ndarray, s: int, a: int, count_it: bool
         v = np.int64(t[visits_index(t, s)])
     else:  # updates of (s, a): RCISL's exp_table(s, a) counts the earlier ones
         i = _field(t, T_SA) + s * _field(t, T_ACTIONS) + a
-        v = count(t, i) if count_it else np.int64(t[i])
+        v = count(t, i) if count_it else np.int64(t[i])  # type: ignore[assignment]
         if v < MAX_COUNT and t[T_EARLIER] == 0:
             v += 1
     if count_it and t[T_UPDATES] != 0:
@@ -571,9 +588,9 @@ def learn_meta(fw: np.ndarray, iw: np.ndarray, s_a: int, a_a: int, reward: float
 
 
 @njit(cache=True)
-def preference_advice(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, tables: tuple,
-                      m: int, state: int, own: bool, r_start: int, r_end: int, n_tables: int,
-                      fresh: bool) -> int:
+def preference_advice(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray,
+                      tables: tuple[np.ndarray, ...], m: int, state: int, own: bool,
+                      r_start: int, r_end: int, n_tables: int, fresh: bool) -> int:
     """Algorithm 1 for one step, on a mechanism's buffers; returns DONE, SHORT or a slot.
 
     fw and iw are the mechanism's buffers (the advisee's p_o(s) and v in fw unless `own`).
@@ -771,7 +788,7 @@ def decide_with_six_tables(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, sta
 
 @borrowing
 def decide_with_table_tuple(fw: np.ndarray, iw: np.ndarray, rbuf: np.ndarray, state: int,
-                            r_start: int, tables: tuple) -> int:
+                            r_start: int, tables: tuple[np.ndarray, ...]) -> int:
     """`decide_with_tables` for any number of advisers: tables[0] the advisee's, then theirs."""
     m = len(tables) - 1
     preference_advice(fw, iw, rbuf, tables, m, state, True, r_start, rbuf.shape[0], m + 1,
@@ -786,8 +803,8 @@ def outcome(iw: np.ndarray) -> int:
 
 
 @njit(cache=True)
-def _status(fw: np.ndarray, iw: np.ndarray, tables: tuple, j: int, first_table: int,
-            state: int, p_m: np.ndarray, k_m: np.ndarray) -> int:
+def _status(fw: np.ndarray, iw: np.ndarray, tables: tuple[np.ndarray, ...], j: int,
+            first_table: int, state: int, p_m: np.ndarray, k_m: np.ndarray) -> int:
     """Adviser slot j's answer status; a local adviser's answer is computed on the spot."""
     status = iw[iw[I_AT_ANS] + j]
     if status == UNKNOWN and iw[I_TABLES] > first_table:

@@ -16,7 +16,7 @@ import copy
 import functools
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -36,19 +36,20 @@ _ALPHA_CACHE = 4096
 
 
 
-def _advice_factory():  # type: ignore[no-untyped-def]
+def _advice_factory() -> Callable[..., Advice]:
     """Return a constructor of `Advice` that skips the frozen dataclass's slow __setattr__."""
     slots = getattr(Advice, '__slots__', ())
     if tuple(slots) != ('preferences', 'confidence', 'known', 'probabilities', 'q_sum',
                         'q_values'):
         return Advice  # pragma: no cover - interfaces changed: take the safe path
     new = object.__new__
-    set_k = Advice.preferences.__set__  # type: ignore[attr-defined]
-    set_c = Advice.confidence.__set__  # type: ignore[attr-defined]
-    set_known = Advice.known.__set__  # type: ignore[attr-defined]
-    set_p = Advice.probabilities.__set__  # type: ignore[attr-defined]
-    set_q = Advice.q_sum.__set__  # type: ignore[attr-defined]
-    set_values = Advice.q_values.__set__  # type: ignore[attr-defined]
+    slot = vars(Advice)  # the slots' member descriptors
+    set_k = slot['preferences'].__set__
+    set_c = slot['confidence'].__set__
+    set_known = slot['known'].__set__
+    set_p = slot['probabilities'].__set__
+    set_q = slot['q_sum'].__set__
+    set_values = slot['q_values'].__set__
 
     def make(preferences: tuple[float, ...], confidence: float, known: bool,
              probabilities: tuple[float, ...], q_sum: float,
@@ -136,7 +137,8 @@ class TabularLearner:
         #: The count the temperature, eq 17 and the meta state read as v_t(s).
         self.temperature_visits = self.updates if self.updates is not None else self.visits
         # memoryviews read and write single values as Python numbers, faster than numpy.
-        words = memoryview(t)
+        # numpy's stubs give ndarray the buffer protocol only for Python >= 3.12.
+        words = memoryview(t)  # type: ignore[arg-type]
         self._qa = words.cast('B')[4 * q_at:4 * (q_at + s * n)].cast('f')
         self._va = words[v_at:v_at + s]
         self._tva = words[u_at:u_at + s] if u_at else self._va
@@ -159,7 +161,8 @@ class TabularLearner:
         """Return Q(s, .) as Python floats."""
         self._check_state(s)
         n = self.n_actions
-        return self._qa[s * n:s * n + n].tolist()
+        # typeshed types memoryview.tolist() as list[int] whatever the format; 'f' is float.
+        return self._qa[s * n:s * n + n].tolist()  # type: ignore[return-value]
 
     def probabilities(self, s: int) -> list[float]:
         """Return the GLIE Boltzmann probabilities p(s, .) (eqs 6, 16, floor p_min)."""

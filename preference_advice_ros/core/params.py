@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
-from typing import Any, NamedTuple, TypeVar
+from dataclasses import Field, dataclass, field, fields
+from typing import Any, ClassVar, NamedTuple, TypeVar
 
 from preference_advice_ros.config import load_section
 
@@ -49,7 +49,7 @@ def param(default: Any, allowed: _Range | tuple[str, ...] | None, doc: str) -> A
 
 def describe(cls: type) -> dict[str, FieldInfo]:
     """Every field of a dataclass made with `param`: name -> description and allowed values."""
-    return {spec.name: spec.metadata['info'] for spec in fields(cls)  # type: ignore[arg-type]
+    return {spec.name: spec.metadata['info'] for spec in fields(cls)
             if 'info' in spec.metadata}
 
 
@@ -57,10 +57,12 @@ class _Params:
     """Validation shared by the parameter dataclasses."""
 
     _SECTION = ''
+    # Declared for the type checker: every subclass is a dataclass, so `fields` takes it.
+    __dataclass_fields__: ClassVar[dict[str, Field[Any]]]
 
     def __post_init__(self) -> None:
         name = type(self).__name__
-        for spec in fields(self):  # type: ignore[arg-type]
+        for spec in fields(self):
             key = spec.name
             value = getattr(self, key)
             allowed = spec.metadata['info'].allowed
@@ -83,7 +85,7 @@ class _Params:
             else:
                 object.__setattr__(self, key, float(value))
             if allowed is not None:
-                low, high, low_in, high_in = allowed  # type: ignore[misc]
+                low, high, low_in, high_in = allowed
                 ok = (value >= low if low_in else value > low) and (
                     value <= high if high_in else value < high)
                 if not ok:
@@ -101,7 +103,7 @@ class _Params:
                 the message names the key.
         """
         mapping = dict(mapping or {})
-        known = {spec.name for spec in fields(cls)}  # type: ignore[arg-type]
+        known = {spec.name for spec in fields(cls)}
         unknown = sorted(set(mapping) - known)
         if unknown:
             raise ValueError(
@@ -115,7 +117,7 @@ class _Params:
 
     def to_dict(self) -> dict[str, Any]:
         """Return the fields as a plain dict (for checkpoints and ROS parameters)."""
-        return {spec.name: getattr(self, spec.name) for spec in fields(self)}  # type: ignore
+        return {spec.name: getattr(self, spec.name) for spec in fields(self)}
 
 
 @dataclass(frozen=True)

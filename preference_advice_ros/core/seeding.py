@@ -10,6 +10,8 @@ ROS node in another process derives exactly the same seed as the embedded runner
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
@@ -85,7 +87,7 @@ class RandomStream:
         self.seed = int(seed)
         self._block = int(block)
         self._generator = np.random.default_rng(self.seed)
-        self._refill_state: dict[str, object] = {}
+        self._refill_state: Mapping[str, Any] = {}
         self._buffer: list[float] = []
         self._array = np.empty(0)
         self._carry: list[float] = []
@@ -136,17 +138,17 @@ class RandomStream:
                 'filled': bool(self._buffer), 'refill_state': self._refill_state,
                 'state': self._generator.bit_generator.state}
 
-    def set_state(self, state: dict[str, object]) -> None:
+    def set_state(self, state: Mapping[str, Any]) -> None:
         """Restore a position captured by `get_state`.
 
         Raises:
             ValueError: If the snapshot is malformed.
         """
         try:
-            block = int(state['block'])  # type: ignore[call-overload]
-            index = int(state['index'])  # type: ignore[call-overload]
+            block = int(state['block'])
+            index = int(state['index'])
             generator = np.random.default_rng()
-            carry = [float(x) for x in state.get('carry', ())]  # type: ignore[attr-defined]
+            carry = [float(x) for x in state.get('carry', ())]
             if state['filled']:
                 generator.bit_generator.state = state['refill_state']
                 buffer = carry + generator.random(block).tolist()
@@ -158,7 +160,7 @@ class RandomStream:
             raise ValueError(f'random stream state is malformed ({error!r})') from None
         if not 0 <= index <= len(buffer) or block < 1:
             raise ValueError(f'random stream state is malformed (index {index}, block {block})')
-        self.seed = int(state.get('seed', self.seed))  # type: ignore[call-overload]
+        self.seed = int(state.get('seed', self.seed))
         self._block, self._index, self._buffer = block, index, buffer
         self._carry, self._array = carry, np.array(buffer)
-        self._generator, self._refill_state = generator, refill_state  # type: ignore
+        self._generator, self._refill_state = generator, refill_state
