@@ -48,7 +48,7 @@ from preference_advice_ros.world import kernels as _k
 from preference_advice_ros.world import physics as _physics
 from preference_advice_ros.world.bodies import TERRAIN, WALL
 from preference_advice_ros.world.config import ArenaConfig
-from preference_advice_ros.world.exact import ExactWorld
+from preference_advice_ros.world.exact import ExactWorld, WorldBodies
 from preference_advice_ros.world.layout import Layout, check_layout, random_layout, terrain_centre
 from preference_advice_ros.world.state import (
     ACTION_NAMES,
@@ -197,12 +197,14 @@ class ForagingArena:
         self._range = c.sensor_range
         self._return_r = 0.5 * c.zone_diameter - 0.5 * c.item_diameter
         self._terrain = terrain_centre(c)
-        bodies = {'size': c.size, 'obstacle_count': c.obstacle_count,
-                  'obstacle_radius': 0.5 * c.obstacle_diameter, 'terrain_centre': self._terrain,
-                  'terrain_radius': 0.5 * c.terrain_diameter, 'n_items': n,
-                  'item_radius': 0.5 * c.item_diameter, 'n_robots': n,
-                  'robot_radius': 0.5 * c.robot_diameter, 'items_visible': c.rays_detect_items,
-                  'robots_visible': c.rays_detect_robots}
+        bodies: WorldBodies = {'size': c.size, 'obstacle_count': c.obstacle_count,
+                               'obstacle_radius': 0.5 * c.obstacle_diameter,
+                               'terrain_centre': self._terrain,
+                               'terrain_radius': 0.5 * c.terrain_diameter, 'n_items': n,
+                               'item_radius': 0.5 * c.item_diameter, 'n_robots': n,
+                               'robot_radius': 0.5 * c.robot_diameter,
+                               'items_visible': c.rays_detect_items,
+                               'robots_visible': c.rays_detect_robots}
         # The ray caster (named _physics for either): both number the bodies alike and answer
         # in one format, so the kernels, the ray cache and the own-item recast are shared.
         self._physics: _physics.PhysicsWorld | ExactWorld = (
@@ -318,7 +320,8 @@ class ForagingArena:
         else:
             check_layout(layout, self.config, self.n_robots)
         self._apply_layout(layout)
-        return self._states.tolist()
+        states: list[int] = self._states.tolist()
+        return states
 
     def _apply_layout(self, layout: Layout) -> None:
         n = self.n_robots
@@ -436,7 +439,9 @@ class ForagingArena:
                 actions = self._check_actions(actions)
         else:
             actions = self._check_actions(actions)
-        self._actions[:] = actions
+        # Checked above: ints only, -1 for a robot that does not act (mypy cannot narrow the
+        # elements of a list by these checks, and a cast would cost a call every step).
+        self._actions[:] = actions  # type: ignore[assignment]
         n_rays, n_moves, returned_now = _k.step(self._world, self._ints, self._rays,
                                                 self._moves)
         if n_moves:
@@ -501,7 +506,8 @@ class ForagingArena:
     @property
     def states(self) -> list[int]:
         """Each robot's current state."""
-        return self._states.tolist()
+        states: list[int] = self._states.tolist()
+        return states
 
     @property
     def done(self) -> list[bool]:
@@ -531,7 +537,7 @@ class ForagingArena:
         return Snapshot(
             iteration=self._iteration, robot_types=self.robot_types,
             robots=tuple(tuple(r) for r in robots),
-            items=tuple(tuple(t) for t in self._items.tolist()),
+            items=tuple((x, y) for x, y in self._items.tolist()),
             assignment=tuple(self._flags[:, _k.ASSIGN].tolist()),
             carrying=tuple(bool(c) for c in self._flags[:, _k.CARRYING].tolist()),
             done=tuple(self._returned), layout=self._layout, terrain=self._terrain,

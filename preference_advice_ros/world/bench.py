@@ -27,10 +27,11 @@ from typing import Any
 
 import numpy as np
 
-from preference_advice_ros.world.arena import ROBOT_TYPES, ForagingArena
+from preference_advice_ros.world.arena import ForagingArena
 from preference_advice_ros.world.config import ArenaConfig
 from preference_advice_ros.world.layout import terrain_centre
 from preference_advice_ros.world.physics import RAY_HEIGHT, PhysicsWorld
+from preference_advice_ros.world.state import ROBOT_TYPES
 
 _clock = time.process_time
 
@@ -203,7 +204,8 @@ def measure(robot_types: Sequence[str], config: ArenaConfig, iterations: int, se
     out['us_per_robot_step'] = 1e6 * arena_s / steps
     out['floor.us_per_robot_step'] = 1e6 * floor_s['floor'] / floor_steps
     out['ratio_to_floor'] = statistics.median(ratios['floor'])
-    out['ratio_to_floor_range'] = (min(ratios['floor']), max(ratios['floor']))
+    out['ratio_to_floor_low'] = min(ratios['floor'])
+    out['ratio_to_floor_high'] = max(ratios['floor'])
     out['floor_spheres.us_per_robot_step'] = 1e6 * floor_s['floor_spheres'] / floor_steps
     out['ratio_to_sphere_floor'] = statistics.median(ratios['floor_spheres'])
     out['wall_robot_steps_per_s'] = steps / wall_s
@@ -243,10 +245,12 @@ def shares(robot_types: Sequence[str], config: ArenaConfig, iterations: int,
             rays[0] += len(starts)
             return cast(starts, ends)
 
-        ph.cast = counted
-        ph.cast_ignoring_item = _timed(table, 'rayTestBatch_own_item_recast',
-                                       ph.cast_ignoring_item)
-        ph.move = _timed(table, 'resetBasePositionAndOrientation', ph.move)
+        # The benchmark times the seam's calls by wrapping its methods on this instance.
+        ph.cast = counted  # type: ignore[method-assign]
+        ph.cast_ignoring_item = _timed(  # type: ignore[method-assign]
+            table, 'rayTestBatch_own_item_recast', ph.cast_ignoring_item)
+        ph.move = _timed(table, 'resetBasePositionAndOrientation',  # type: ignore[method-assign]
+                         ph.move)
         reset = driver._reset
 
         def steps_only() -> None:  # the calls a reset makes are not the steps'
@@ -295,7 +299,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f'floor.us_per_robot_step: {m["floor.us_per_robot_step"]:.2f}')
     print(f'us_per_robot_step: {m["us_per_robot_step"]:.2f}')
     print(f'ratio_to_floor: {m["ratio_to_floor"]:.3f}')
-    low, high = m['ratio_to_floor_range']
+    low, high = m['ratio_to_floor_low'], m['ratio_to_floor_high']
     print(f'ratio_to_floor_chunks: {low:.3f}..{high:.3f}')
     print(f'floor_spheres.us_per_robot_step: {m["floor_spheres.us_per_robot_step"]:.2f}')
     print(f'ratio_to_sphere_floor: {m["ratio_to_sphere_floor"]:.3f}')

@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import time
+import typing
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -29,12 +30,13 @@ import numpy as np
 from numba import njit
 
 from preference_advice_ros.world import kernels as _k
-from preference_advice_ros.world.arena import ROBOT_TYPES, ForagingArena
+from preference_advice_ros.world.arena import ForagingArena
 from preference_advice_ros.world.bodies import N_WALLS
 from preference_advice_ros.world.config import ArenaConfig
-from preference_advice_ros.world.exact import ExactWorld, first_hit
+from preference_advice_ros.world.exact import ExactWorld, WorldBodies, first_hit
 from preference_advice_ros.world.layout import terrain_centre
 from preference_advice_ros.world.physics import PhysicsWorld
+from preference_advice_ros.world.state import ROBOT_TYPES
 
 _clock = time.process_time
 
@@ -79,7 +81,8 @@ def lockstep(robot_types: Sequence[str], config: ArenaConfig, iterations: int, s
     n = len(robot_types)
     arenas = [ForagingArena(list(robot_types), dataclasses.replace(config, sensing=sensing))
               for sensing in ('pybullet', 'exact')]
-    bodies = arenas[1]._physics  # noqa: SLF001 - the scene is the exact caster's arrays
+    # The scene is the exact caster's arrays (sensing='exact' built an ExactWorld).
+    bodies = typing.cast(ExactWorld, arenas[1]._physics)  # noqa: SLF001
     rng = np.random.default_rng(seed)
     actions = rng.choice(ForagingArena.n_actions, size=(iterations, n), p=action_weights).tolist()
     rows: list[list[np.ndarray]] = [[], [], [], [], []]
@@ -118,7 +121,8 @@ def lockstep(robot_types: Sequence[str], config: ArenaConfig, iterations: int, s
     finally:
         for arena in arenas:
             arena.close()
-    return Lockstep(*(np.concatenate(row) for row in rows), np.array(centres), np.array(solid),
+    pybullet, exact, rays, own_item, scene = (np.concatenate(row) for row in rows)
+    return Lockstep(pybullet, exact, rays, own_item, scene, np.array(centres), np.array(solid),
                     kind, states_differ, robot_steps)
 
 
@@ -141,7 +145,8 @@ def disagreeing(run: Lockstep, config: ArenaConfig) -> np.ndarray:
 def distance_differences(run: Lockstep, config: ArenaConfig) -> np.ndarray:
     """|distance difference| (m) of every ray both casters see hit the same round body."""
     same = (run.pybullet[:, 0] == run.exact[:, 0]) & (run.pybullet[:, 0] >= N_WALLS)
-    return np.abs(run.pybullet[same, 1] - run.exact[same, 1]) * config.sensor_range
+    metres: np.ndarray = np.abs(run.pybullet[same, 1] - run.exact[same, 1]) * config.sensor_range
+    return metres
 
 
 @njit(cache=True)
@@ -163,14 +168,18 @@ def timings(run: Lockstep, config: ArenaConfig, n_robots: int, chunks: int = 10,
     world is built as the arena builds it (collision filters, visibility, body shape).
     """
     c = config
-    bodies = {'size': c.size, 'obstacle_count': c.obstacle_count,
-              'obstacle_radius': 0.5 * c.obstacle_diameter, 'terrain_centre': terrain_centre(c),
-              'terrain_radius': 0.5 * c.terrain_diameter, 'n_items': n_robots,
-              'item_radius': 0.5 * c.item_diameter, 'n_robots': n_robots,
-              'robot_radius': 0.5 * c.robot_diameter, 'items_visible': c.rays_detect_items,
-              'robots_visible': c.rays_detect_robots}
-    worlds = {'pybullet': PhysicsWorld(**bodies, body_shape=c.body_shape),
-              'exact': ExactWorld(**bodies)}
+    bodies: WorldBodies = {'size': c.size, 'obstacle_count': c.obstacle_count,
+                           'obstacle_radius': 0.5 * c.obstacle_diameter,
+                           'terrain_centre': terrain_centre(c),
+                           'terrain_radius': 0.5 * c.terrain_diameter, 'n_items': n_robots,
+                           'item_radius': 0.5 * c.item_diameter, 'n_robots': n_robots,
+                           'robot_radius': 0.5 * c.robot_diameter,
+                           'items_visible': c.rays_detect_items,
+                           'robots_visible': c.rays_detect_robots}
+    pybullet_world = PhysicsWorld(**bodies, body_shape=c.body_shape)
+    exact_world = ExactWorld(**bodies)
+    worlds: dict[str, PhysicsWorld | ExactWorld] = {'pybullet': pybullet_world,
+                                                    'exact': exact_world}
     seconds = dict.fromkeys(worlds, 0.0)
     starts = np.zeros((run.rays.shape[0], 3))
     ends = np.zeros_like(starts)
@@ -198,7 +207,7 @@ def timings(run: Lockstep, config: ArenaConfig, n_robots: int, chunks: int = 10,
                         world.cast(batch_starts, batch_ends)
                     seconds[name] += (_clock() - t0) / repeats
         out = np.zeros((run.rays.shape[0], 2))
-        exact = worlds['exact']
+        exact = exact_world
         args = (run.rays, run.scene, run.centres, run.solid, exact.size, exact.radii,
                 run.own_item, out)
         _cast_all(*args)  # compiled before timing

@@ -54,16 +54,17 @@ class ForagingParallelEnv(ParallelEnv):
                                       dtype=np.int64)
         self._seeds: np.random.Generator | None = None
 
-    def observation_space(self, agent: str) -> spaces.Space:
+    def observation_space(self, agent: str) -> spaces.Discrete:
         """The agent's observation space (`Discrete(n_states)`), the same object each time."""
         return self._observation_spaces[agent]
 
-    def action_space(self, agent: str) -> spaces.Space:
+    def action_space(self, agent: str) -> spaces.Discrete:
         """The agent's action space (`Discrete(4)`), the same object each time (seeding)."""
         return self._action_spaces[agent]
 
     def reset(self, seed: int | None = None,
-              options: dict[str, Any] | None = None) -> tuple[dict[str, int], dict[str, dict]]:
+              options: dict[str, Any] | None = None
+              ) -> tuple[dict[str, int], dict[str, dict[str, int]]]:
         """Start a run; see the module docstring for seeding. `options` is accepted, unused."""
         if seed is not None:
             if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
@@ -78,7 +79,9 @@ class ForagingParallelEnv(ParallelEnv):
         infos = {a: {'run_seed': run_seed} for a in self.agents}
         return observations, infos
 
-    def step(self, actions: dict[str, int]) -> tuple[dict, dict, dict, dict, dict]:
+    def step(self, actions: dict[str, int]) -> tuple[dict[str, int], dict[str, float],
+                                                     dict[str, bool], dict[str, bool],
+                                                     dict[str, dict[str, int]]]:
         """Apply one action per live agent.
 
         Raises:

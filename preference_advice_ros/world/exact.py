@@ -23,6 +23,7 @@ so a compiled loop over a whole run can call `first_hit` per ray as `cast_rays` 
 from __future__ import annotations
 
 import math
+from typing import TypedDict
 
 import numpy as np
 from numba import njit
@@ -145,6 +146,22 @@ def cast_rays(starts: np.ndarray, ends: np.ndarray, size: float, centres: np.nda
                             centres, radii, solid, ignore)
         hits[k] = body
         hits[n + k] = t
+
+
+class WorldBodies(TypedDict):
+    """The bodies both ray casters are built with (`ExactWorld` and `PhysicsWorld`)."""
+
+    size: float
+    obstacle_count: int
+    obstacle_radius: float
+    terrain_centre: tuple[float, float]
+    terrain_radius: float
+    n_items: int
+    item_radius: float
+    n_robots: int
+    robot_radius: float
+    items_visible: bool
+    robots_visible: bool
 
 
 class ExactWorld:

@@ -78,6 +78,8 @@ _HIDDEN = 0
 _IDENTITY = (0.0, 0.0, 0.0, 1.0)
 
 Rays = np.ndarray | Sequence[Sequence[float]]
+RayHits = tuple[tuple[object, ...], ...]
+"""`rayTestBatch`'s rows: (body id, link index, hit fraction, hit position, hit normal)."""
 
 
 class PhysicsWorld:
@@ -163,8 +165,8 @@ class PhysicsWorld:
         else:
             shape = p.createCollisionShape(p.GEOM_CYLINDER, radius=radius, height=BODY_HEIGHT,
                                            physicsClientId=self._client)
-        body = p.createMultiBody(0.0, shape, -1, [0.0, 0.0, PARK_Z],
-                                 physicsClientId=self._client)
+        body: int = p.createMultiBody(0.0, shape, -1, [0.0, 0.0, PARK_Z],
+                                      physicsClientId=self._client)
         self._add(body, kind, index)
         return body
 
@@ -191,9 +193,10 @@ class PhysicsWorld:
         """
         return _first_hits(p.rayTestBatch(starts, ends, physicsClientId=self._client))
 
-    def ray_test_batch(self, starts: Rays, ends: Rays) -> tuple[tuple, ...]:
+    def ray_test_batch(self, starts: Rays, ends: Rays) -> RayHits:
         """The raw `rayTestBatch` result, unconverted (for the benchmark's floor)."""
-        return p.rayTestBatch(starts, ends, physicsClientId=self._client)
+        hits: RayHits = p.rayTestBatch(starts, ends, physicsClientId=self._client)
+        return hits
 
     def cast_ignoring_item(self, item: int, starts: Rays, ends: Rays) -> np.ndarray:
         """Like `cast`, but item number `item` (not body id) is invisible to these rays."""
@@ -219,7 +222,7 @@ class PhysicsWorld:
 _BODY, _FRACTION = itemgetter(0), itemgetter(2)
 
 
-def _first_hits(hits: tuple[tuple, ...]) -> np.ndarray:
+def _first_hits(hits: RayHits) -> np.ndarray:
     # One flat list through fromiter converts faster than a list of pairs through np.array,
     # and map with itemgetter faster than comprehensions (the conversion is about a tenth
     # of an arena step).

@@ -25,11 +25,14 @@ matplotlib.use('Agg')
 
 import matplotlib.pyplot as plt  # noqa: E402 - the backend must be chosen first
 import numpy as np  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Circle, Patch, Rectangle  # noqa: E402
 
 from preference_advice_ros.atomic import atomic_write_bytes  # noqa: E402
-from preference_advice_ros.world.arena import ROBOT_TYPES, ForagingArena, Snapshot  # noqa: E402
+from preference_advice_ros.world.arena import ForagingArena, Snapshot  # noqa: E402
+from preference_advice_ros.world.state import ROBOT_TYPES  # noqa: E402
 
 _COLOURS = ('#1f77b4', '#d62728', '#2ca02c', '#9467bd', '#ff7f0e', '#17becf', '#e377c2',
             '#8c564b', '#bcbd22', '#7f7f7f')
@@ -42,7 +45,7 @@ def robot_colour(i: int) -> str:
     return _COLOURS[i % len(_COLOURS)]
 
 
-def draw(ax: plt.Axes, snap: Snapshot, trails: Sequence[Sequence[tuple[float, float]]] | None
+def draw(ax: Axes, snap: Snapshot, trails: Sequence[Sequence[tuple[float, float]]] | None
          = None, title: str | None = None, rays: bool = True, legend: bool = True) -> None:
     """Draw one moment of the arena onto `ax` (metres, x to the right, y up)."""
     c = snap.config
@@ -118,7 +121,7 @@ def draw(ax: plt.Axes, snap: Snapshot, trails: Sequence[Sequence[tuple[float, fl
                   frameon=False)
 
 
-def _figure() -> tuple[plt.Figure, plt.Axes]:
+def _figure() -> tuple[Figure, Axes]:
     fig, ax = plt.subplots(figsize=(9.0, 6.4))
     fig.subplots_adjust(left=0.07, right=0.68, bottom=0.08, top=0.93)
     return fig, ax
@@ -148,7 +151,9 @@ def render_rgb(snap: Snapshot, dpi: int = 80) -> np.ndarray:
     try:
         draw(ax, snap, title=_title(snap, None))
         fig.canvas.draw()
-        return np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+        # matplotlib types a figure's canvas as the base class; this module chose Agg's.
+        rgba = fig.canvas.buffer_rgba()  # type: ignore[attr-defined]
+        return np.asarray(rgba)[..., :3].copy()
     finally:
         plt.close(fig)
 

@@ -61,8 +61,10 @@ class StateSpace:
     @property
     def size(self) -> int:
         """Number of distinct states."""
-        return (self.distance_bins * self.angle_sectors) ** 2 * (
+        # An int: int ** int is typed Any (a negative exponent would give a float).
+        size: int = (self.distance_bins * self.angle_sectors) ** 2 * (
             self.distance_bins * self.hit_types) ** self.ray_count
+        return size
 
     def encode(self, item_distance: int, item_angle: int, goal_distance: int, goal_angle: int,
                rays: Sequence[tuple[int, int]]) -> int:
