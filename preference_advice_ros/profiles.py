@@ -226,7 +226,8 @@ class Configuration:
 
 def _validated(section: _Section, mapping: Mapping[str, Any], where: str) -> dict[str, Any]:
     try:
-        return _plain(section.as_dict(section.build(mapping)))
+        plain: dict[str, Any] = _plain(section.as_dict(section.build(mapping)))
+        return plain
     except ValueError as error:
         raise ConfigError(f'{where}: {error}') from None
 

@@ -30,10 +30,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from preference_advice_ros.core.interfaces import Adviser
 from preference_advice_ros.experiments import loop, results
+from preference_advice_ros.experiments.options import Plan, SuiteOptions
 from preference_advice_ros.experiments.protocols import RobotRun
 from preference_advice_ros.experiments.settings import Settings, load_settings
-from preference_advice_ros.experiments.suite import Plan, SuiteOptions, plan, run_suite
+from preference_advice_ros.experiments.suite import plan, run_suite
 
 
 def _position(the_plan: Plan, exp: int, name: str) -> int:
@@ -56,9 +58,9 @@ def _suite_robot_steps(paper: Settings, sources: Sequence[Path],
             data = results.read_trial(Path(job.path), job.fingerprint)
             if data is not None:
                 found.setdefault((exp, name), []).append(data['robot_steps'])
-        for (robot_type, _), job in the_plan.expert_jobs.items():
-            meta = results.read_json(Path(job.directory) / 'meta.json')
-            if meta is not None and meta.get('fingerprint') == job.fingerprint:
+        for (robot_type, _), expert in the_plan.expert_jobs.items():
+            meta = results.read_json(Path(expert.directory) / 'meta.json')
+            if meta is not None and meta.get('fingerprint') == expert.fingerprint:
                 found.setdefault((0, robot_type), []).append(meta['robot_steps'])
     reference = plan(SuiteOptions(paper, (1, 2, 3, 4, 5), Path('unused')))
     total = exact = 0.0
@@ -69,18 +71,25 @@ def _suite_robot_steps(paper: Settings, sources: Sequence[Path],
             exact += sum(values) / len(values)
         else:
             total += sample[(exp, _position(reference, exp, name))] * job.runs
-    for (robot_type, _), job in reference.expert_jobs.items():
+    for (robot_type, _), expert in reference.expert_jobs.items():
         values = found.get((0, robot_type))
         if values:
             total += sum(values) / len(values)
             exact += sum(values) / len(values)
         else:
-            total += sample[(3, 0)] * job.runs  # one robot without advice (exp 3 no_advice)
+            total += sample[(3, 0)] * expert.runs  # one robot without advice (exp 3 no_advice)
     return total, exact / total if total else 0.0
 
 
 class _NullStep:
     __slots__ = ('states', 'rewards', 'done', 'finished', 'truncated', 'iteration')
+    # As `StepOutcome` declares them (its attributes are settable, hence invariant).
+    states: Sequence[int]
+    rewards: Sequence[float]
+    done: Sequence[bool]
+    finished: bool
+    truncated: bool
+    iteration: int
 
     def __init__(self, n: int) -> None:
         self.states, self.rewards, self.done = [0] * n, [1.0] * n, [False] * n
@@ -119,7 +128,7 @@ class _NullTeam:
     """A team of four robots that decide in no time."""
 
     def __init__(self, n: int) -> None:
-        self.actions = [0] * n
+        self.actions: list[int | None] = [0] * n
         self.n = n
 
     def begin_run(self, run: int) -> None:
@@ -155,16 +164,16 @@ def team_overhead_seconds(iterations: int = 200_000) -> float:
 
     team = EmbeddedTeam.__new__(EmbeddedTeam)  # only the phase wrappers, no real agents
 
-    def learn(state: int, reward: float, terminal: bool) -> None:
+    def learn(state: int, reward: float | None, terminal: bool) -> None:
         pass
 
-    def act(state: int, advisers: Sequence[Any]) -> int:
+    def act(state: int, advisers: Sequence[Adviser] = ()) -> int:
         return 0
 
     team._learns = [learn] * 4
-    team._acts = [(act, ())] * 4
+    team._acts = [(act, [])] * 4
     team._act_calls = [act] * 4
-    team.advisers = [()] * 4
+    team.advisers = [[]] * 4
     states, rewards, done = [0] * 4, [0.0] * 4, [False] * 4
     start = time.perf_counter()
     for _ in range(iterations):
@@ -243,6 +252,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         steps = cpu = 0.0
         for (exp, name, _), job in sorted(the_plan.trial_jobs.items()):
             data = results.read_trial(Path(job.path), job.fingerprint)
+            assert data is not None, f'{job.path}: the suite has just written it'
             per_run[(exp, _position(the_plan, exp, name))] = data['robot_steps'] / job.runs
             steps += data['robot_steps']
             cpu += data['cpu_seconds']

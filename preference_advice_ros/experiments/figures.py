@@ -17,6 +17,8 @@ matplotlib.use('Agg')
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 
 from preference_advice_ros.experiments import results, stats  # noqa: E402
 from preference_advice_ros.experiments.data import ConditionData  # noqa: E402
@@ -39,7 +41,7 @@ def _smooth(values: np.ndarray, settings: StatsSettings) -> np.ndarray:
     return stats.moving_average(values, settings.moving_average, settings.moving_average_mode)
 
 
-def _finish(ax: plt.Axes, title: str, ylabel: str, settings: StatsSettings, trials: int,
+def _finish(ax: Axes, title: str, ylabel: str, settings: StatsSettings, trials: int,
             band: bool = True) -> None:
     ax.set_xlabel('Run')
     ax.set_ylabel(ylabel)
@@ -55,7 +57,7 @@ def _finish(ax: plt.Axes, title: str, ylabel: str, settings: StatsSettings, tria
             color='0.4')
 
 
-def _save(fig: plt.Figure, path: Path) -> Path:
+def _save(fig: Figure, path: Path) -> Path:
     import io
 
     buffer = io.BytesIO()
@@ -102,7 +104,8 @@ def mean_figure(path: Path, title: str, conditions: Sequence[ConditionData], met
         trials = max(trials, data.trials)
     if reference is not None:
         label, values = reference
-        shown = max(len(ax.lines[0].get_xdata()), 1) if ax.lines else values.shape[1]
+        shown = max(len(np.asarray(ax.lines[0].get_xdata())), 1) if ax.lines \
+            else values.shape[1]
         smoothed = _smooth(np.asarray(values, dtype=float), settings)[:, :shown] * scale
         low, high = stats.confidence_band(smoothed, settings.confidence)
         x = _runs_axis(smoothed.shape[1])

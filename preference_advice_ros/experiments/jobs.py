@@ -237,9 +237,10 @@ def expert_status(job: ExpertJob) -> results.Kept:
     kept = results.read_checked(meta)
     if kept.state != 'ok':
         return kept
-    if kept.data.get('fingerprint') != job.fingerprint:
+    data = kept.data or {}  # read: 'ok' has data
+    if data.get('fingerprint') != job.fingerprint:
         return results.Kept('other', kept.data, 'made with other arguments',
-                            kept.data.get('fingerprint'))
+                            data.get('fingerprint'))
     for runs in job.snapshots:
         path = snapshot_path(job.directory, runs)
         try:

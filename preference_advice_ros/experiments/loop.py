@@ -7,7 +7,7 @@ calls the three phases and reads the world's flags.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from preference_advice_ros.core.seeding import derive
@@ -82,8 +82,8 @@ def run_once(team: Team, world: World, run: int, seed: int, names: tuple[str, ..
     if len(states) != n:
         raise RuntimeError(f'world reset returned {len(states)} states for {n} robots')
     team.begin_run(run)
-    rewards: list[float] | tuple[float, ...] = (0.0,) * n
-    done: list[bool] | tuple[bool, ...] = (False,) * n
+    rewards: Sequence[float] = (0.0,) * n
+    done: Sequence[bool] = (False,) * n
     learn, act, step = team.learn, team.act, world.step
     while True:
         learn(states, rewards, done)
@@ -97,8 +97,8 @@ def run_once(team: Team, world: World, run: int, seed: int, names: tuple[str, ..
                        has_advice)
 
 
-def make_record(iterations: int, effort: list[int] | tuple[int, ...],
-                reward: list[float] | tuple[float, ...], stats: list[RobotRun],
+def make_record(iterations: int, effort: Sequence[int], reward: Sequence[float],
+                stats: list[RobotRun],
                 names: tuple[str, ...], has_advice: bool) -> RunRecord:
     """Turn a run's world metrics and robot statistics into its record.
 
@@ -121,10 +121,12 @@ def make_record(iterations: int, effort: list[int] | tuple[int, ...],
     relevance = tuple((name, adviser, float(omega))
                       for name, s in zip(names, stats, strict=True)
                       for adviser, omega in s.relevance)
-    polls = given = None
+    polls: int | None = None
+    given: int | None = None
     if has_advice and all(s.polls is not None and s.accepts is not None for s in stats):
-        polls = sum(int(s.polls) for s in stats)  # type: ignore[arg-type]
-        given = sum(int(s.accepts) for s in stats)  # type: ignore[arg-type]
+        # `or 0` only for the type checker: neither is None here.
+        polls = sum(int(s.polls or 0) for s in stats)
+        given = sum(int(s.accepts or 0) for s in stats)
     return RunRecord(int(iterations), int(sum(int(e) for e in effort)), avg_reward, requested,
                      accepted, relevance, int(sum(s.steps for s in stats)), polls, given)
 

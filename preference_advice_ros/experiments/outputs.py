@@ -5,6 +5,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
+import numpy as np
+
 from preference_advice_ros.experiments import claims, figures, report, results, transfer
 from preference_advice_ros.experiments.data import ConditionData, load_condition
 from preference_advice_ros.experiments.options import Plan, SuiteOptions
@@ -24,7 +26,7 @@ def _expert_labels(data: ConditionData, by: str) -> dict[str, str]:
     return labels
 
 
-def _anchor_curve() -> tuple[str, object] | None:
+def _anchor_curve() -> tuple[str, np.ndarray] | None:
     from preference_advice_ros.experiments import anchor
 
     try:

@@ -146,7 +146,8 @@ def exp7_table(c: dict[str, ConditionData], s: StatsSettings) -> list[str]:
             budget = data.spec.budget
             polls = data.metrics.get('advice_polls')
             given = data.metrics.get('advice_given')
-            comm = (f'{polls.mean():.1f}', f'{given.mean():.1f}') if polls is not None \
+            comm = (f'{polls.mean():.1f}', f'{given.mean():.1f}') \
+                if polls is not None and given is not None \
                 else (('0', '0') if not data.spec.has_advice else ('n/a', 'n/a'))
             lines.append(f'| `{name}` | {budget if budget is not None else "—"} | '
                          f'{_estimate(stats.window_means(data.metrics["iterations"], transient), s.confidence)} | '  # noqa: E501

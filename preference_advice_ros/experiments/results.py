@@ -21,7 +21,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from preference_advice_ros.atomic import atomic_write_bytes
+from preference_advice_ros.atomic import (
+    atomic_write_bytes as atomic_write_bytes,  # re-exported: figures and the study write by it
+)
 from preference_advice_ros.experiments.loop import RunRecord
 
 RUNS_COLUMNS = ('condition', 'trial', 'run', 'iterations', 'effort', 'avg_reward',

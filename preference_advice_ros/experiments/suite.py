@@ -30,13 +30,17 @@ from preference_advice_ros.experiments import backends, executor, jobs, results
 from preference_advice_ros.experiments.loop import trial_seed
 from preference_advice_ros.experiments.options import (
     OutputError,
-    Plan,
     ResultsConflict,
-    SuiteOptions,
     SuiteResult,
 )
 from preference_advice_ros.experiments.options import (
+    Plan as Plan,  # re-exported, with SuiteOptions: the suite's callers name them here
+)
+from preference_advice_ros.experiments.options import (
     SuiteInterrupted as SuiteInterrupted,  # re-exported: the coordinator imports it here
+)
+from preference_advice_ros.experiments.options import (
+    SuiteOptions as SuiteOptions,
 )
 from preference_advice_ros.experiments.protocols import BackendFactory
 from preference_advice_ros.experiments.specs import (
@@ -484,11 +488,11 @@ def run_plans(plans: Sequence[Plan], n_jobs: int, backend: str, progress_bar: bo
                                 'retraining it', iterations):
                 pending_experts.add(job.ident)
         trials = sorted(the_plan.trial_jobs.values(), key=lambda j: (-j.cost(), j.ident))
-        for job in trials:
-            status = results.check_trial(Path(job.path), job.fingerprint)
+        for trial in trials:
+            status = results.check_trial(Path(trial.path), trial.fingerprint)
             iterations = ([run[5] for run in (status.data or {})['runs']]
                           if status.state == 'ok' else None)
-            kept_or_todo(job, status, job.path, job.path, 'recomputing it', iterations)
+            kept_or_todo(trial, status, trial.path, trial.path, 'recomputing it', iterations)
         for ident, deps in the_plan.needs.items():
             needs[ident] = {expert_ident[k] for k in deps if expert_ident[k] in pending_experts}
     if others:
@@ -509,8 +513,10 @@ def run_plans(plans: Sequence[Plan], n_jobs: int, backend: str, progress_bar: bo
         done.cpu_seconds += summary['cpu_seconds']
 
     # What a killed run left; the callers hold every output folder's lock.
-    planned = [job for the_plan in plans
-               for job in (*the_plan.expert_jobs.values(), *the_plan.trial_jobs.values())]
+    planned: list[jobs.ExpertJob | jobs.TrialJob] = []
+    for the_plan in plans:
+        planned.extend(the_plan.expert_jobs.values())
+        planned.extend(the_plan.trial_jobs.values())
     jobs.clear_scratch(planned)
     try:
         workers = backends.max_jobs(backend, n_jobs)

@@ -160,7 +160,7 @@ def run_sweep(grid_points: Sequence[Point], experiments: tuple[int, ...], settin
         suite.run_plans(plans, jobs, backend, progress, say, str(out), None, scheduler,
                         overwrite)
         keys = [key for key, _ in grid_points[0].values]
-        rows: list[tuple[object, ...]] = []
+        rows: list[tuple[Any, ...]] = []  # CSV rows: the grid values, then COLUMNS
         files: list[Path] = []
         for point, the_plan in zip(grid_points, plans, strict=True):
             for number in experiments:
@@ -187,7 +187,7 @@ def _safe(key: str) -> str:
 
 
 def _figure(path: Path, key: str, index: int, grid_points: Sequence[Point],
-            rows: Sequence[tuple[object, ...]], n_keys: int) -> Path:
+            rows: Sequence[tuple[Any, ...]], n_keys: int) -> Path:
     """Transient iterations and advice requested against `key`, other keys at their first."""
     import matplotlib
 
