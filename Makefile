@@ -94,8 +94,10 @@ ros2-tools: $(if $(HAVE_ROS2_TOOLS),$(STAMPS)/ros2-tools,venv)  ## set up, plus 
 	@test -n '$(HAVE_ROS2_TOOLS)' \
 	  || echo "make: no $(ROS2_TOOLS)/install.sh: the tests that need ros2/launch will say so"
 
-lint: venv  ## ruff with the project's one configuration (ruff.toml)
+# mypy keeps its incremental cache in build/mypy: a second run rechecks only what changed.
+lint: venv  ## ruff (ruff.toml), then mypy (mypy.ini: strict on core/, world/, experiments/)
 	$(BIN)/ruff check .
+	$(BIN)/mypy --config-file mypy.ini --cache-dir build/mypy
 
 test: lint ros2-tools  ## set up, lint, then the whole pytest suite (PYTEST_ARGS='-k foo' to pass options)
 	$(BIN)/pytest -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
