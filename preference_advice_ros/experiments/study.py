@@ -78,6 +78,8 @@ class Divergence:
         where: Where the authors' code does it (file:line).
         alternative: The value to switch to when the paper and rcisl profiles agree (a
             reading the project used before), or None to skip it then.
+        project_option: A project option studied like a divergence (neither profile sets
+            it; both run its default and the study tries `alternative`), not RCISL's.
     """
 
     name: str
@@ -86,6 +88,7 @@ class Divergence:
     conditions: tuple[str, ...]
     where: str
     alternative: Any = None
+    project_option: bool = False
 
 
 #: The divergences, in report order. A new one (for example of the arena: `arena.<key>`
@@ -147,7 +150,7 @@ DIVERGENCES: tuple[Divergence, ...] = (
     Divergence('sensing', 'arena.sensing', "rays cast by pybullet's iterative ray test vs "
                'exactly (ray-disc, ray-line)', EVERY_TEAM,
                'none: a project option, world/exact.py vs world/physics.py',
-               alternative='exact'),
+               alternative='exact', project_option=True),
 )
 
 #: Claims of the paper on transient-stage iterations the study can check: (key, condition

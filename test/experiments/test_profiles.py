@@ -230,6 +230,7 @@ def test_paper_profile_states_the_defaults_so_no_profile_is_the_paper() -> None:
 
 
 def test_rcisl_profile_sets_every_divergence_of_the_study() -> None:
+    # Every divergence of RCISL's; the project's options studied alike are set by neither.
     from preference_advice_ros.experiments.study import DIVERGENCES
 
     paper, rcisl = profiles.read_profile('paper'), profiles.read_profile('rcisl')
@@ -237,6 +238,9 @@ def test_rcisl_profile_sets_every_divergence_of_the_study() -> None:
         {(s, k) for s, m in rcisl.items() for k in m}
     for divergence in DIVERGENCES:
         section, _, key = divergence.key.partition('.')
+        if divergence.project_option:  # not RCISL's: neither profile sets it
+            assert key not in rcisl.get(section, {}) and key not in paper.get(section, {})
+            continue
         assert key in rcisl[section], divergence.key
         if divergence.alternative is None:  # the paper is explicit: the two differ
             assert rcisl[section][key] != paper[section][key], divergence.key
