@@ -79,3 +79,28 @@ def test_a_bad_profile_on_the_coordinator_is_refused(spawn_python) -> None:  # n
                         *ros_args(None, {'profile': 'nope', 'experiments': [1]}))
     assert node.wait(timeout=60) == 2, node.output
     assert "unknown profile 'nope'" in node.output
+
+
+@pytest.mark.live
+def test_team_with_exact_sensing_equals_the_embedded_run(spawn_python, tmp_path) -> None:  # noqa: ANN001
+    # The world node builds its arena from the same arena.* values: with the exact caster
+    # the ROS team and the embedded run read the same rays, bit for bit (experiment 2: the
+    # rugged robots' terrain rules too).
+    sets = ['arena.sensing=exact']
+    config = load_configuration('paper', sets)
+    settings = load_settings().replace(seed=SEED, trials=TRIALS, max_iterations=CAP,
+                                       runs_team=RUNS, runs_single=RUNS)
+    embedded = tmp_path / 'embedded'
+    run_suite(SuiteOptions(settings, (2,), embedded, 1, 'embedded', config=config),
+              on_message=lambda _: None)
+    team = spawn_python('-m', 'preference_advice_ros.ros_backend.team', '--robots', 'S-NR',
+                        'F-NR', 'S-R', 'F-R', '--exp', '2', '--trials', str(TRIALS), '--runs',
+                        str(RUNS), '--max-iterations', str(CAP), '--seed', str(SEED), '--out',
+                        str(tmp_path / 'ros'), '--checkpoint-dir', str(tmp_path / 'ck'),
+                        *[x for s in sets for x in ('--set', s)])
+    assert team.wait(timeout=240) == 0, team.output
+    ros = tmp_path / 'ros'
+    for name in ('runs.csv', 'relevance.csv'):
+        assert (ros / 'exp2' / name).read_bytes() == (embedded / 'exp2' / name).read_bytes()
+    manifest = json.loads((ros / 'manifest.json').read_text())['configuration']
+    assert manifest['values']['arena.sensing'] == {'value': 'exact', 'source': '--set'}
