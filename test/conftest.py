@@ -213,7 +213,9 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
         if ROS_FIXTURES.intersection(fixtures) or ROS_DIR in Path(item.path).parents:
             item.add_marker(pytest.mark.ros)
             item.user_properties.append(('marker', 'ros'))
-        if LIVE_FIXTURES.intersection(fixtures) and item.get_closest_marker('live') is None:
+        # launch_testing's items run a launch but do not carry their module's pytestmark.
+        if ((LIVE_FIXTURES.intersection(fixtures) or item.get_closest_marker('launch_test'))
+                and item.get_closest_marker('live') is None):
             item.add_marker(pytest.mark.live)
         if item.get_closest_marker('live') is not None:
             item.user_properties.append(('marker', 'live'))
