@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import re
 
 import numpy as np
@@ -84,10 +85,14 @@ def test_view_records_a_team_started_by_the_launcher_with_the_teacher(spawn_pyth
                      r'advice_events of (\d+) robots', watcher.output)
     assert said, watcher.output
     assert int(said[1]) >= 4 and int(said[2]) == 4  # the launcher's team of four
-    files = sorted(pngs.glob('run*_iter*.png'))
+    files = sorted(pngs.glob('run*_iter*.png'), key=lambda f: f.stat().st_mtime_ns)
     assert files, watcher.output
     seen = [tuple(int(x) for x in re.findall(r'\d+', f.name)) for f in files]
-    assert len({(run, iteration // 10) for run, iteration in seen}) == len(seen)  # every 10
+    # A PNG each time the arena passes into another run or block of 10 iterations: no two
+    # in a row share one. Only neighbours in time are compared: every condition's runs are
+    # numbered from 1 again.
+    buckets = [(run, iteration // 10) for run, iteration in seen]
+    assert all(a != b for a, b in itertools.pairwise(buckets)), seen
     for path in files:
         image = Image.open(path)
         assert image.format == 'PNG' and image.size == (720, 512)
